@@ -14,7 +14,11 @@ import h5py
 import numpy as np
 
 #: scene name prefix -> "module:function" drawing extra figures, called as f(h5file, outdir)
-SCENE_REPORTS: dict[str, str] = {}
+SCENE_REPORTS: dict[str, str] = {
+    "fixed_block": "coupler.report_scenes.fixed_block:figures",
+    "bouncing_block": "coupler.report_scenes.bouncing_block:figures",
+    "single_floe_waves": "coupler.report_scenes.single_floe:figures",
+}
 
 
 def _groups_with_t(h5: h5py.File, root: str):
