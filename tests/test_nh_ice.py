@@ -194,3 +194,39 @@ def test_symmetric_roll_keeps_the_vertical_force():
     ref = RHO * G * 0.3 * 1.0
     assert np.abs(F[:, 2] / ref - 1).max() < 1e-3
     assert np.abs(F[:, 0]).max() > 1e-3 * ref
+
+
+def test_drag_work_is_the_integral_of_stress_times_relative_velocity():
+    """A 0.1 m/s current through a periodic flume under a fixed block: Model.drag_work (J)
+    matches the time integral of sum tau . u_rel dx dy over the covered cells, with tau the
+    log-law stress rho C_d |u_rel| u_rel (eq 6, C_d = [0.41 / ln(30 dz / K_s)]^2) computed
+    here from the top-layer velocity after each step (trapezoidal rule); it is saved and
+    restored with the model state and recorded as /wave/totals/drag_work."""
+    b = flume(FIXED, extra='west = "periodic"\neast = "periodic"\nroughness = 0.005')
+    m = b.model
+    g = m.grid
+    m.U[...] = 0.1 * m.D[None]
+    m._fill(m.D, m.U, m.V, m.W, 0.0)
+    cov = m.lid_mask != 0
+    ks = 0.005
+
+    def rate(mm):
+        D = mm.D[g.interior]
+        u = mm.U[(g.nz - 1,) + g.interior] / D
+        dz = g.dsig[-1] * D
+        cd = (0.41 / np.log(30 * dz / ks)) ** 2
+        return float(np.sum(np.where(cov, RHO * cd * np.abs(u) * u * u, 0.0))) * g.dx * g.dy
+
+    hist = [(0.0, rate(m))]
+    m.advance_to(0.5, on_step=lambda mm: hist.append((mm.t, rate(mm))))
+    saved = m.save()
+    m.advance_to(2.0, on_step=lambda mm: hist.append((mm.t, rate(mm))))
+    t, r = np.array(hist).T
+    expect = float(np.sum(0.5 * (r[1:] + r[:-1]) * np.diff(t)))
+    assert expect > 0
+    assert m.drag_work == pytest.approx(expect, rel=0.01)
+    w_end = m.drag_work
+    m.restore(saved)
+    assert m.drag_work < 0.5 * w_end
+    b._record()
+    assert b.series()["totals"]["drag_work"][-1] == m.drag_work

@@ -218,7 +218,7 @@ class NonhydrostaticWaves(WaveBackend):
             row["gauges"] = self.gauges.sample(m)
         if self.regions:
             row["energy"] = diagnostics.region_energy(m, self.regions)
-        row["totals"] = diagnostics.totals(m)
+        row["totals"] = dict(diagnostics.totals(m), drag_work=m.drag_work)  # J, Model._drag
         if self.object_lid is not None:
             pm = getattr(self, "_p_lid_mean", None)
             F = objects.cell_forces(m, pm) if np.any(m.lid_mask) else np.zeros((m.grid.ny,
@@ -244,7 +244,7 @@ class NonhydrostaticWaves(WaveBackend):
         if "energy" in rows[0]:
             out["energy"] = {"t": t, "E": np.vstack([r["energy"] for r in rows])}
         out["totals"] = {"t": t}
-        for name in ("mass", "kinetic", "potential"):
+        for name in ("mass", "kinetic", "potential", "drag_work"):
             out["totals"][name] = np.array([r["totals"][name] for r in rows])
         if "objects" in rows[0]:
             for i in range(len(rows[0]["objects"])):

@@ -117,6 +117,7 @@ class Model:
         self.lid_central_halo = 0
         self.lid_relax = 3.0
         self.drag_stress = np.zeros((ny, nx, 2))
+        self.drag_work = 0.0  # J, see _drag
 
     # ---- state access -----------------------------------------------------------------------
 
@@ -163,7 +164,8 @@ class Model:
                 "P": self.P.copy(), "p_dt": self.p_dt, "t": self.t, "dt_last": self.dt_last,
                 "steps": self.steps, "lid_mask": self.lid_mask.copy(),
                 "lid_head": self.lid_head.copy(), "lid_zb": self.lid_zb.copy(),
-                "P_lid": None if self.P_lid is None else self.P_lid.copy()}
+                "P_lid": None if self.P_lid is None else self.P_lid.copy(),
+                "drag_work": self.drag_work}
 
     def restore(self, s: dict):
         for k in ("D", "U", "V", "W", "P", "lid_mask", "lid_head", "lid_zb"):
@@ -173,6 +175,7 @@ class Model:
         elif self.lid_solver is not None:
             self.P_lid = np.zeros(self.lid_solver.n)
         self.p_dt, self.t, self.dt_last, self.steps = s["p_dt"], s["t"], s["dt_last"], s["steps"]
+        self.drag_work = float(s.get("drag_work", 0.0))
         self._set_hmod()
 
     # ---- the ice lid -------------------------------------------------------------------------
@@ -289,7 +292,18 @@ class Model:
         plane): tau = rho C_d |u - u_obs| (u - u_obs), C_d = [kappa / ln(30 dz / K_s)]^2 with
         kappa = 0.41 and dz the top layer's thickness; applied implicitly (the relative
         velocity decays as 1 / (1 + dt C_d |u_rel| / dz)). The stress on the ice
-        (Pa, x and y) is kept in ``drag_stress``."""
+        (Pa, x and y) is kept in ``drag_stress``.
+
+        ``drag_work`` (J) accumulates the energy the drag dissipates: per stage, the kinetic
+        energy it removes from the top layer in the ice's frame,
+        sum 0.5 rho dz (|u_rel|^2 - |u_rel'|^2) dx dy over the covered cells (u_rel' the
+        relative velocity after the implicit update). Since the stage's momentum change is
+        tau dt, this equals tau . (u_rel + u_rel') / 2 dt dx dy: the rate
+        tau . (u_top - u_ice) of eqs 6-9 at the mid-stage relative velocity, i.e. the loss of
+        the water's kinetic energy minus the work tau . u_ice dt done on the ice. Each
+        stage's share is weighted as the SSP-RK scheme weighs the stages' increments
+        (RK2: 1/2, 1/2; RK3: 1/6, 1/6, 2/3; ``_stage_w``), so a step adds the RK quadrature of
+        the dissipation rate over dt."""
         g = self.grid
         k = g.nz - 1
         sl = (k,) + g.interior
@@ -305,6 +319,12 @@ class Model:
         fac = np.where(cov, fac, 1.0)
         un = self.lid_uobs[..., 0] + ur * fac
         vn = self.lid_uobs[..., 1] + vr * fac
+        if g.has_y:
+            lost = (ur * ur + vr * vr) * (1.0 - fac * fac)
+        else:  # only u is updated in 2-D
+            lost = ur * ur * (1.0 - fac * fac)
+        self.drag_work += self._stage_w * float(
+            np.sum(np.where(cov, 0.5 * self.rho * dz * lost, 0.0))) * g.dx * g.dy
         self.drag_stress[..., 0] = np.where(cov, self.rho * cd * sp * ur * fac, 0.0)
         self.drag_stress[..., 1] = np.where(cov, self.rho * cd * sp * vr * fac, 0.0)
         Un[sl] = np.where(cov, un * D, Un[sl])
