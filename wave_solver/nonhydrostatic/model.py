@@ -202,10 +202,10 @@ class Model:
         wave amplitude in the fixed-block flume), and the lid's kinematic condition is
         corrected by (z_b + h - D) / (``lid_relax`` dt) to pull the column back onto the lid
         (``lid_conservative = False`` instead resets D = z_b + h after every stage, which
-        loses the fluxes into the covered columns). On the x faces touching a covered column
-        the fluxes are central (``lid_central``; no HLL diffusion across the lid edge, where
-        the sigma layers step by the draft in one cell: that diffusion cost ~20 % of the wave
-        energy at a fixed block); y faces keep MUSCL-HLL (not yet done in 3-D).
+        loses the fluxes into the covered columns). On the x and y faces touching a covered
+        column the fluxes are central (``lid_central``; no HLL diffusion across the lid edge,
+        where the sigma layers step by the draft in one cell: that diffusion cost ~20 % of
+        the wave energy at a fixed block).
         ``drag_roughness``: K_s (m) of the
         log-law drag on the floe bottom (eq 6, eqs 7-9); None: no drag.
         """
@@ -357,6 +357,8 @@ class Model:
         if g.has_y:
             kernels.fluxes_y(D, hf, U, V, W, NG, g.nx, g.ny, self.g, self.lim,
                              self.codes[2], self.codes[3], self.GD, self.GU, self.GV, self.GW)
+            if lid and self.lid_central:
+                self._central_at_lid_edges(D, hf, U, V, W, axis=1)
         src = None if self.wavemaker is None else self.wavemaker.source(t)
         kernels.update(D, hf, U, V, W, self.FD, self.FU, self.FV, self.FW, self.GD,
                        self.GU, self.GV, self.GW, g.has_y, g.dsig,
@@ -386,35 +388,65 @@ class Model:
         self._fill(Dn, Un, Vn, Wn, t + dt)
         self.timers["poisson"] += time.perf_counter() - t1
 
-    def _central_at_lid_edges(self, D, hf, U, V, W):
-        """x faces with a covered column on either side: central fluxes of the first-order
-        face states instead of MUSCL-HLL (no numerical diffusion across the lid edge)."""
+    def _lid_edge_faces(self, axis: int) -> np.ndarray:
+        """Faces normal to ``axis`` (0: x faces (ny, nx + 1), 1: y faces (ny + 1, nx)) with a
+        covered column (grown by ``lid_central_halo`` cells along the axis) on either side.
+        Faces on the domain boundary count only when it is periodic (the ghost column is then
+        the column across it)."""
         g = self.grid
-        cov = self.lid_mask != 0
-        edge = np.zeros((g.ny, g.nx + 1), dtype=bool)
-        near = cov.copy()
+        near = (self.lid_mask != 0) if axis == 0 else (self.lid_mask != 0).T.copy()
+        lo, hi = (self.codes[0], self.codes[1]) if axis == 0 else (self.codes[2], self.codes[3])
+        periodic = lo == kernels.PERIODIC and hi == kernels.PERIODIC
         for _ in range(self.lid_central_halo):
-            near[:, 1:] |= near[:, :-1].copy()
-            near[:, :-1] |= near[:, 1:].copy()
+            grown = near.copy()
+            grown[:, 1:] |= near[:, :-1]
+            grown[:, :-1] |= near[:, 1:]
+            if periodic:
+                grown[:, 0] |= near[:, -1]
+                grown[:, -1] |= near[:, 0]
+            near = grown
+        n = near.shape[1]
+        edge = np.zeros((near.shape[0], n + 1), dtype=bool)
         edge[:, 1:-1] = near[:, 1:] | near[:, :-1]
+        if periodic:
+            edge[:, 0] = edge[:, n] = near[:, 0] | near[:, -1]
+        return edge if axis == 0 else edge.T
+
+    def _central_at_lid_edges(self, D, hf, U, V, W, axis: int = 0):
+        """Faces with a covered column on either side (``_lid_edge_faces``): central fluxes of
+        the first-order face states instead of MUSCL-HLL (no numerical diffusion across the
+        lid edge, where the sigma layers step by the draft in one cell). ``axis`` 0: the x
+        faces (FD, FU, FV, FW), 1: the y faces (GD, GV, GU, GW; v is the normal velocity)."""
+        edge = self._lid_edge_faces(axis)
         if not edge.any():
             return
-        j, f = np.nonzero(edge)
-        il, ir = f - 1 + NG, f + NG
-        jj = j + NG
-        hfc = 0.5 * (hf[jj, il] + hf[jj, ir])
-        el, er = D[jj, il] - hf[jj, il], D[jj, ir] - hf[jj, ir]
+        a, f = np.nonzero(edge) if axis == 0 else np.nonzero(edge.T)
+        # a: the row along the other axis, f: the face index along this one
+        ca = a + NG
+        cl, cr = f - 1 + NG, f + NG
+        if axis == 0:
+            at = lambda arr, c: arr[..., ca, c]  # noqa: E731
+            FD, FN, FT, FW = self.FD, self.FU, self.FV, self.FW
+            N, T = U, V
+        else:
+            at = lambda arr, c: arr[..., c, ca]  # noqa: E731
+            FD, FN, FT, FW = self.GD, self.GV, self.GU, self.GW
+            N, T = V, U
+        face = (slice(None), a, f) if axis == 0 else (slice(None), f, a)
+        hl, hr = at(hf, cl), at(hf, cr)
+        dl, dr = at(D, cl), at(D, cr)
+        hfc = 0.5 * (hl + hr)
+        el, er = dl - hl, dr - hr
         Dl, Dr = el + hfc, er + hfc
         pl = 0.5 * self.g * (el * el + 2 * el * hfc)
         pr = 0.5 * self.g * (er * er + 2 * er * hfc)
-        for k in range(g.nz):
-            ul, ur = U[k, jj, il] / D[jj, il], U[k, jj, ir] / D[jj, ir]
-            vl, vr = V[k, jj, il] / D[jj, il], V[k, jj, ir] / D[jj, ir]
-            wl, wr = W[k, jj, il] / D[jj, il], W[k, jj, ir] / D[jj, ir]
-            self.FD[k, j, f] = 0.5 * (Dl * ul + Dr * ur)
-            self.FU[k, j, f] = 0.5 * (Dl * ul * ul + pl + Dr * ur * ur + pr)
-            self.FV[k, j, f] = 0.5 * (Dl * ul * vl + Dr * ur * vr)
-            self.FW[k, j, f] = 0.5 * (Dl * ul * wl + Dr * ur * wr)
+        nl, nr = at(N, cl) / dl, at(N, cr) / dr
+        tl, tr = at(T, cl) / dl, at(T, cr) / dr
+        wl, wr = at(W, cl) / dl, at(W, cr) / dr
+        FD[face] = 0.5 * (Dl * nl + Dr * nr)
+        FN[face] = 0.5 * (Dl * nl * nl + pl + Dr * nr * nr + pr)
+        FT[face] = 0.5 * (Dl * nl * tl + Dr * nr * tr)
+        FW[face] = 0.5 * (Dl * nl * wl + Dr * nr * wr)
 
     def _lid_projection(self, Dn, Un, Vn, Wn, t, dt):
         """The projection with the lid's pressure as an unknown (``kernels_lid``); its top

@@ -1,0 +1,124 @@
+"""The ice lid in 3-D (issue 5): a square fixed block at rest in a square basin (still water,
+hydrostatic lid pressure, side forces on all four sides), slow forced heave of a square object
+(quasi-static force) and x/y symmetry of a heaving square object (the y faces of the lid
+edges are treated as the x faces)."""
+import numpy as np
+import pytest
+
+from coupler.config import scene_from_text
+from wave_solver.nonhydrostatic.backend import NonhydrostaticWaves
+from wave_solver.nonhydrostatic.objects import cell_forces
+
+RHO, G = 1025.0, 9.81
+N, DX, DEPTH = 16, 0.1, 0.5
+SQUARE = """[[wave.nonhydrostatic.objects]]
+motion = "{motion}"
+x0 = 0.5
+x1 = 1.1
+y0 = 0.5
+y1 = 1.1
+draft = 0.2
+{extra}
+"""
+
+
+def basin(objects="", extra="", layers=3, solver="direct"):
+    text = f"""
+[scene]
+name = "lid3d"
+duration = 1.0
+[grid]
+nx = {N}
+ny = {N}
+dx = {DX}
+dy = {DX}
+depth = {DEPTH}
+[time]
+dt_max = 0.02
+[wave]
+backend = "nonhydrostatic"
+[wave.nonhydrostatic]
+layers = {layers}
+poisson_solver = "{solver}"
+{extra}
+{objects}
+"""
+    b = NonhydrostaticWaves(scene_from_text(text, "<lid 3-D test>"))
+    b.initialize()
+    return b
+
+
+def run(b, t1, window=0.05):
+    t = b.model.t
+    while t < t1 - 1e-12:
+        b.advance(t, t + window, None, None)
+        t += window
+
+
+SPONGES = "\n".join(f"sponge_{s} = 0.4" for s in ("west", "east", "south", "north")) \
+    + "\nsponge_rate = 2.0"
+
+
+def test_square_block_at_rest_in_3d():
+    """Still water under a fixed 0.6 m x 0.6 m block of draft 0.2 m: u = v = w = 0, the
+    volume is kept, the lid pressure is rho g d, and each of the four sides carries
+    rho g d^2 / 2 per unit length (0.6 m), pushing inwards."""
+    b = basin(SQUARE.format(motion="fixed", extra=""))
+    m = b.model
+    v0 = m.volume()
+    run(b, 0.3)
+    u, v, w = m.velocities()
+    for a in (u, v, w):
+        assert np.abs(a).max() < 1e-12
+    assert abs(m.volume() - v0) < 1e-12
+    cov = m.lid_mask != 0
+    assert cov.sum() == 36
+    np.testing.assert_allclose(m.lid_pressure[cov], RHO * G * 0.2, rtol=1e-12)
+    F = cell_forces(m)
+    side = 0.5 * RHO * G * 0.2 ** 2 * 0.6
+    js, is_ = np.nonzero(cov)
+    west, east = F[:, is_.min(), 0].sum(), F[:, is_.max(), 0].sum()
+    south, north = F[js.min(), :, 1].sum(), F[js.max(), :, 1].sum()
+    assert west == pytest.approx(side, rel=1e-12)
+    assert east == pytest.approx(-side, rel=1e-12)
+    assert south == pytest.approx(side, rel=1e-12)
+    assert north == pytest.approx(-side, rel=1e-12)
+    Fo = b.series()["object0"]["force"][-1]
+    assert Fo[2] == pytest.approx(RHO * G * 0.2 * 0.36, rel=1e-12)
+    assert abs(Fo[0]) < 1e-9 and abs(Fo[1]) < 1e-9
+
+
+def test_slow_forced_heave_of_a_square_object():
+    """Heave of 1 cm at T = 20 s: the vertical force follows the hydrostatic
+    rho g (d - s) A to within 1 % of the draft force after the first second."""
+    b = basin(SQUARE.format(motion="heave", extra="amplitude = 0.01\nperiod = 20.0"),
+              extra=SPONGES)
+    run(b, 3.0, window=0.1)
+    s = b.series()["object0"]
+    late = s["t"] > 1.0
+    F, disp = s["force"][late, 2], s["displacement"][late]
+    expect = RHO * G * (0.2 - disp) * 0.36
+    err = np.abs(F - expect).max() / (RHO * G * 0.2 * 0.36)
+    assert err < 0.01, err
+    assert np.ptp(F) > 0.8 * RHO * G * np.ptp(disp) * 0.36
+
+
+def test_heaving_square_in_the_middle_is_symmetric_in_x_and_y():
+    """A square object heaving (2 cm, T = 1 s) in the middle of a square basin with sponges on
+    all sides: the fields stay symmetric under x <-> y (u(x, y) = v(y, x), w and eta
+    transposed) to round-off, and the x and y side forces agree (with MUSCL-HLL left on the
+    y faces of the lid edges, u and v.T differ by 30 % of max |w|)."""
+    b = basin(SQUARE.format(motion="heave", extra="amplitude = 0.02\nperiod = 1.0"),
+              extra=SPONGES)
+    # the block 0.5..1.1 on a 1.6 m basin is centred at 0.8 in both directions
+    run(b, 0.6)
+    m = b.model
+    u, v, w = m.velocities()
+    scale = np.abs(w).max()
+    assert scale > 1e-3
+    assert np.abs(u - v.transpose(0, 2, 1)).max() < 1e-9 * scale
+    assert np.abs(w - w.transpose(0, 2, 1)).max() < 1e-9 * scale
+    assert np.abs(m.eta - m.eta.T).max() < 1e-9 * np.abs(m.eta).max()
+    assert np.abs(u).max() > 0.1 * scale  # the flow is 3-D
+    F = cell_forces(m)
+    np.testing.assert_allclose(F[..., 0], F[..., 1].T, atol=1e-9 * np.abs(F[..., 2]).max())
