@@ -289,12 +289,32 @@ class CouplingParams:
     scheme: str = param("explicit", choices=("explicit", "implicit"),
                         doc="explicit: staggered, one pass per window; implicit: the window is "
                         "repeated (save/restore) until the interface residual is under tolerance.")
-    tolerance: float = param(1e-6, gt=0, doc="Implicit scheme: relative interface residual "
-                             "(ice velocity and z_b) to reach.")
-    max_iterations: int = param(30, gt=0, doc="Implicit scheme: iterations per window before "
-                                "the run stops with an error.")
-    relaxation: float = param(0.5, gt=0, le=1, doc="Implicit scheme: first Aitken relaxation "
-                              "factor of each window.")
+    tolerance: float = param(1e-6, gt=0, doc="Implicit scheme: the interface residual to reach: "
+                             "the largest, over the interface quantities (ice: z_t, z_b, volume, "
+                             "velocity, acceleration; force: eta, force), of the RMS change of "
+                             "that quantity in one pass divided by its scale (the largest RMS it "
+                             "has had in the run, at least the ice thickness L, L A_cell, L/T, "
+                             "L/T^2, rho_w g L A_cell for z, volume, velocity, acceleration, "
+                             "force; T the shortest heave period). Dimensionless.")
+    max_iterations: int = param(30, gt=0, doc="Implicit scheme: iterations (coupled passes) per "
+                                "window before the run stops with an error.")
+    accelerator: str = param("iqn-ils", choices=("iqn-ils", "aitken", "constant"),
+                             doc="Implicit scheme: how the next guess is made from the passes "
+                             "so far: iqn-ils (interface quasi-Newton, inverse Jacobian from "
+                             "least squares, Degroote et al. 2009), aitken (dynamic "
+                             "under-relaxation, Kuettler & Wall 2008) or constant relaxation.")
+    interface: str = param("force", choices=("ice", "force"),
+                           doc="Implicit scheme: the unknown that is iterated: ice (the per-cell "
+                           "ice fields handed to the wave side) or force (the wave fields eta and "
+                           "force handed to the ice side).")
+    relaxation: float = param(0.5, gt=0, le=1, doc="Implicit scheme: relaxation factor of the "
+                              "first pass of a window without secant history (aitken: its start "
+                              "value; constant: every pass).")
+    reuse: int = param(8, unit="windows", ge=0, doc="iqn-ils: the secant pairs of this many past "
+                       "windows are kept (on the same cells) for the next window's first update.")
+    filter: float = param(1e-2, ge=0, lt=1, doc="iqn-ils: QR filter; a secant column whose part "
+                          "orthogonal to the newer columns is below this fraction of its norm is "
+                          "dropped (near-dependent).")
     halo: int = param(2, unit="cells", ge=0, doc="Cells around the ice-covered ones whose wave "
                       "fields are sent to the ice.")
     window_fraction: float = param(0.1, ge=0, le=1, doc="Coupled scenes: windows are capped at "

@@ -31,12 +31,65 @@ def element_cells(grid: Grid, x, y) -> np.ndarray:
     return cells
 
 
-def bin_elements(grid: Grid, x, y, z, h, volume, velocity, acceleration) -> IceFields:
+def footprint_weights(grid: Grid, x, y, area, tiny: float = 1e-9):
+    """Overlap of each element's footprint with the fluid cells.
+
+    The footprint of element e is the axis-aligned square of side sqrt(area_e) (m; area_e =
+    volume / h, its plan area) centred at (x_e, y_e), clipped to the grid. Returns (elem, cell,
+    w): for every (element, cell) pair with overlap, the element index, the flat cell index
+    and the fraction w of the (clipped) footprint in that cell; the fractions of an element sum
+    to 1. Fractions below ``tiny`` (round-off slivers of footprints that end on a cell face) are
+    dropped and the rest renormalised. The fractions are continuous (piecewise linear) in the
+    element's position, which makes the binned fields continuous as an element crosses a cell
+    face. Elements whose centre is outside the grid raise ``SimulationError``.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    n = x.size
+    element_cells(grid, x, y)  # names an element outside the grid
+    half = 0.5 * np.sqrt(np.broadcast_to(np.asarray(area, dtype=np.float64), (n,)))
+    axes = []
+    for c, x0, d, m in ((x, grid.x0, grid.dx, grid.nx), (y, grid.y0, grid.dy, grid.ny)):
+        lo = np.clip(c - half, x0, x0 + m * d)
+        hi = np.clip(c + half, x0, x0 + m * d)
+        i0 = np.clip(np.floor((lo - x0) / d).astype(np.int64), 0, m - 1)
+        i1 = np.clip(np.floor((hi - x0) / d).astype(np.int64), 0, m - 1)
+        k = int((i1 - i0).max()) + 1 if n else 1
+        idx = i0[:, None] + np.arange(k)[None, :]
+        left = x0 + idx * d
+        ov = np.clip(np.minimum(hi[:, None], left + d) - np.maximum(lo[:, None], left), 0.0,
+                     None)
+        ov = np.where(idx <= i1[:, None], ov, 0.0)
+        length = hi - lo
+        frac = np.where(length[:, None] > 0, ov / np.where(length > 0, length, 1.0)[:, None],
+                        0.0)
+        # a footprint of zero length (point element) lies in the cell of its centre
+        frac[:, 0] = np.where(length > 0, frac[:, 0], 1.0)
+        axes.append((np.minimum(idx, m - 1), frac))
+    (ix, fx), (iy, fy) = axes
+    w = fx[:, :, None] * fy[:, None, :]
+    cell = iy[:, None, :] * grid.nx + ix[:, :, None]
+    elem = np.broadcast_to(np.arange(n)[:, None, None], w.shape)
+    keep = w > tiny
+    elem, cell, w = elem[keep], cell[keep], w[keep]
+    tot = np.bincount(elem, weights=w, minlength=n)
+    return elem, cell.astype(np.int64), w / tot[elem]
+
+
+def bin_elements(grid: Grid, x, y, z, h, volume, velocity, acceleration, *,
+                 footprint: bool = False) -> IceFields:
     """Per covered cell (sorted ascending): z_t = max(z + h/2), z_b = min(z - h/2) (m), the volume
     sum (m^3), and the volume-weighted mean velocity (m/s) and acceleration (m/s^2), (n, 3).
 
     x, y, z (m), h (m, scalar or (N,)), volume (m^3, scalar or (N,)), velocity and acceleration
     (N, 3). Elements outside the grid raise ``SimulationError``.
+
+    footprint=False: an element belongs to the cell holding its centre (the fields jump when
+    it crosses a cell face). footprint=True: an element's volume is shared among the cells its
+    footprint (``footprint_weights``, plan area volume / h) overlaps, in proportion to the
+    overlap; z_t, z_b are the max / min over the elements overlapping the cell. Volumes still
+    sum to the ice volume and sum(volume velocity) to the ice momentum / rho_i; the volume and
+    the means vary continuously with the element positions.
     """
     x = np.asarray(x, dtype=np.float64)
     n = x.size
@@ -47,32 +100,54 @@ def bin_elements(grid: Grid, x, y, z, h, volume, velocity, acceleration) -> IceF
     acc = np.asarray(acceleration, dtype=np.float64).reshape(n, 3)
     if n == 0:
         return IceFields()
-    cells = element_cells(grid, x, y)
+    if footprint:
+        elem, cells, frac = footprint_weights(grid, x, y, vol / h)
+        wvol = vol[elem] * frac
+    else:
+        cells = element_cells(grid, x, y)
+        elem = np.arange(n)
+        wvol = vol
     ucells, inv = np.unique(cells, return_inverse=True)
     m = ucells.size
     z_t = np.full(m, -np.inf)
     z_b = np.full(m, np.inf)
-    np.maximum.at(z_t, inv, z + 0.5 * h)
-    np.minimum.at(z_b, inv, z - 0.5 * h)
-    vsum = np.bincount(inv, weights=vol, minlength=m)
+    np.maximum.at(z_t, inv, z[elem] + 0.5 * h[elem])
+    np.minimum.at(z_b, inv, z[elem] - 0.5 * h[elem])
+    vsum = np.bincount(inv, weights=wvol, minlength=m)
     safe = np.where(vsum > 0, vsum, 1.0)
-    mean_v = np.stack([np.bincount(inv, weights=vol * vel[:, k], minlength=m) for k in range(3)],
-                      axis=1) / safe[:, None]
-    mean_a = np.stack([np.bincount(inv, weights=vol * acc[:, k], minlength=m) for k in range(3)],
-                      axis=1) / safe[:, None]
+    mean_v = np.stack([np.bincount(inv, weights=wvol * vel[elem, k], minlength=m)
+                       for k in range(3)], axis=1) / safe[:, None]
+    mean_a = np.stack([np.bincount(inv, weights=wvol * acc[elem, k], minlength=m)
+                       for k in range(3)], axis=1) / safe[:, None]
     return IceFields(cells=ucells.astype(np.int64), z_t=z_t, z_b=z_b, volume=vsum,
                      velocity=mean_v, acceleration=mean_a)
 
 
-def share_forces(grid: Grid, x, y, volume, wave: WaveFields | None) -> np.ndarray:
+def share_forces(grid: Grid, x, y, volume, wave: WaveFields | None, *, h=None) -> np.ndarray:
     """Force (N) on each element, (N, 3): the force of the element's cell in ``wave`` times the
     element's share of the ice volume in that cell. Cells not in ``wave`` carry no force; an
-    element outside the grid raises ``SimulationError``. ``wave=None``: zero force."""
+    element outside the grid raises ``SimulationError``. ``wave=None``: zero force.
+
+    h (m, scalar or (N,)) given: the shares of ``bin_elements(..., footprint=True)`` (element
+    e's volume in cell c, vol_e w_ec, over the cell's volume), the transpose of that binning:
+    every cell's force is shared out completely among the elements overlapping it."""
     x = np.asarray(x, dtype=np.float64)
     n = x.size
     if wave is None or n == 0:
         return np.zeros((n, 3))
     vol = np.broadcast_to(np.asarray(volume, dtype=np.float64), (n,))
+    if h is not None:
+        hh = np.broadcast_to(np.asarray(h, dtype=np.float64), (n,))
+        elem, cells, frac = footprint_weights(grid, x, y, vol / hh)
+        wvol = vol[elem] * frac
+        ucells, inv = np.unique(cells, return_inverse=True)
+        vsum = np.bincount(inv, weights=wvol, minlength=ucells.size)
+        _, fcell = wave.lookup(ucells)
+        share = np.where(vsum[inv] > 0, wvol / np.where(vsum[inv] > 0, vsum[inv], 1.0), 0.0)
+        out = np.zeros((n, 3))
+        for k in range(3):
+            out[:, k] = np.bincount(elem, weights=fcell[inv, k] * share, minlength=n)
+        return out
     cells = element_cells(grid, x, y)
     ucells, inv = np.unique(cells, return_inverse=True)
     vsum = np.bincount(inv, weights=vol, minlength=ucells.size)
