@@ -855,3 +855,80 @@ def check_plan(scene: Scene) -> str:
     lines.append(f"  output: {s.output.path or f'runs/{s.scene.name}.h5'}, record "
                  f"{s.output.record}")
     return "\n".join(lines)
+
+
+class LocalPair:
+    """A wave and an ice backend in this process, stepped window by window by the implicit
+    scheme (``implicit_window``) exactly as the coordinator does over messages: for tests and
+    benchmarks of the accelerators without the processes. Windows: the wave side's proposed
+    step, capped at time.dt_max and at ``window_cap``; the ice side runs
+    ceil(window / dt_dem) substeps, dt_dem = min(time.ice_dt, stable_dt()).
+
+    After ``run(duration)``: ``iterations``, ``residuals`` and ``wall`` (s) per window, ``t``
+    (s), and ``series("ice" | "wave")``: the backend's series of the converged windows.
+    """
+
+    def __init__(self, scene: Scene):
+        from .config import BACKENDS, load_object
+
+        self.scene = scene
+        self.wave = load_object(BACKENDS["wave"][scene.wave.backend][1])(scene)
+        self.ice = load_object(BACKENDS["ice"][scene.ice.backend][1])(scene)
+        self.grid = self.wave.initialize()
+        self.ice_fields = self.ice.initialize(self.grid)
+        self.wave_fields = None
+        self.dt_dem = min(scene.time.ice_dt, self.ice.stable_dt())
+        cap = window_cap(scene)
+        self.dt_max = min(scene.time.dt_max, cap) if cap is not None else scene.time.dt_max
+        self.accel = make_accelerator(scene.coupling)
+        self.scales = InterfaceScales.for_scene(scene, scene.coupling.interface,
+                                                self.ice_fields, self.grid)
+        self.t = 0.0
+        self.iterations: list[int] = []
+        self.residuals: list[float] = []
+        self.wall: list[float] = []
+        self._series = {"wave": [self.wave.series()], "ice": [self.ice.series()]}
+
+    def step(self):
+        start = time.perf_counter()
+        window = min(self.wave.propose_step(), self.dt_max)
+        t0, t1 = self.t, self.t + window
+        nsub = max(1, int(np.ceil(window / self.dt_dem - 1e-9)))
+        self.wave.save()
+        self.ice.save()
+        halo = self.scene.coupling.halo
+
+        def wave_step(ice):
+            return self.wave.advance(t0, t1, ice, self.grid.dilate(ice.cells, halo)), {}
+
+        def ice_step(w0, w1):
+            return self.ice.advance(t0, t1, nsub, w0, w1), {}
+
+        def restore():
+            self.wave.restore()
+            self.ice.restore()
+
+        w1, ice, _, _, it, res = implicit_window(self.scene.coupling, self.accel, self.scales,
+                                                 self.ice_fields, self.wave_fields, wave_step,
+                                                 ice_step, restore, t0)
+        self.wave_fields, self.ice_fields = w1, ice
+        self.iterations.append(it)
+        self.residuals.append(res)
+        self._series["wave"].append(self.wave.series())
+        self._series["ice"].append(self.ice.series())
+        self.wall.append(time.perf_counter() - start)
+        self.t = t1
+
+    def series(self, name: str) -> dict:
+        """{group: {key: array}} of component ``name``, the windows concatenated."""
+        out: dict = {}
+        for chunk in self._series[name]:
+            for g, d in chunk.items():
+                for k, v in d.items():
+                    out.setdefault(g, {}).setdefault(k, []).append(np.asarray(v))
+        return {g: {k: np.concatenate(v) for k, v in d.items()} for g, d in out.items()}
+
+    def run(self, duration: float) -> "LocalPair":
+        while self.t < duration - 1e-9:
+            self.step()
+        return self
