@@ -6,6 +6,14 @@ the ice volume (m^3) and the volume-weighted mean velocity (m/s) and acceleratio
 elements in it. The wave side's force on the ice of a cell (N) is shared back to the elements of
 that cell in proportion to their volume. Elements are vertical slabs of height ``h`` centred at
 ``z`` (see ``ice_solver.buoyancy``).
+
+Two ways to assign an element to cells: by its centre (the default: the fields jump when an
+element crosses a cell face), or by its footprint (``footprint=True`` / ``h=`` in
+``share_forces``): the square of plan area volume / h around its centre, shared among the cells
+it overlaps (``footprint_weights``), so that the per-cell fields, and with them the implicit
+coupling's fixed point, vary continuously as elements move. A backend that bins by footprint
+must also share forces by footprint (the transpose), or the force of a cell that holds only
+the edge of a footprint is lost.
 """
 from __future__ import annotations
 
