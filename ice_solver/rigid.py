@@ -387,7 +387,8 @@ class RigidIce(IceBackend):
                            np.column_stack([roll, pitch, yaw]), self._omega(R, s["L"])))
 
     def series(self):
-        """Per floe group ``floe<i>``: t (s), com (n, 3) m, com_z (n,) m, velocity (n, 3) m/s,
+        """Per floe group ``floe<i>``: t (s), com (n, 3) m, com_z (n,) m (the centre of mass's
+        height, z up from still water), velocity (n, 3) m/s,
         euler (n, 3) degrees (roll, pitch, yaw; z-y-x convention), angular_velocity (n, 3)
         rad/s. One row per window end (and t = 0 after ``initialize``)."""
         if not self._rows:
@@ -412,8 +413,22 @@ class RigidIce(IceBackend):
                 "floes/inertia": self.inertia.copy(),
                 "floes/heave_period": np.array([
                     heave_period(f.thickness, f.density or self.scene.ice.density, self.rho_w,
-                                 self.g) for f in self.scene.ice.floes])}
+                                 self.g) for f in self.scene.ice.floes]),
+                "floes/equilibrium_z": self._equilibrium_z(),
+                "floes/heave_stiffness": self.rho_w * self.g * self.area}
         return attrs, data
+
+    def _equilibrium_z(self) -> np.ndarray:
+        """Centre-of-mass height (m) of each floe floating level in still water: -d + t / 2,
+        d = t rho_i / rho_w the solid's draft (the quadrature slabs stack without gaps, so they
+        displace the solid's volume and this is their equilibrium too); nan for a floe
+        heavier than water."""
+        out = []
+        for f in self.scene.ice.floes:
+            rho_i = f.density or self.scene.ice.density
+            out.append(-f.thickness * rho_i / self.rho_w + 0.5 * f.thickness
+                       if rho_i < self.rho_w else math.nan)
+        return np.array(out)
 
     def save(self):
         self._saved_state = copy.deepcopy(self.state)

@@ -12,7 +12,10 @@ recomputed every substep inside LAMMPS (``model.BondedModel``); gravity acts on 
 Back to the wave side go z_t, z_b, volume, mean velocity and the window-mean acceleration
 (v(t1) - v(t0)) / (t1 - t0) per cell (``ice_solver.binning.bin_elements``).
 
-Series: ``floe<i>`` (t, com (n, 3) m) per floe of the scene (up to ``MAX_FLOE_SERIES``),
+Series: ``floe<i>`` per floe of the scene (up to ``MAX_FLOE_SERIES``): t (s), com (n, 3) m
+(mass-weighted centre of the floe's elements, including pieces that broke off), com_z (n,) m,
+velocity (n, 3) m/s (the centre of mass's), kinetic (n,) J (sum of 1/2 m v^2 over the elements:
+the rigid-body part plus the elastic vibration; rotation of the spheres is left out);
 ``bonds`` (t, intact, broken in the window), ``floes`` (t, pieces, largest (elements),
 histogram of piece sizes in elements over the bins of the ``floes/bin_edges`` static),
 and for a stress test ``<kind>`` (t, stress Pa, strain). ``finish()`` adds the datasets
@@ -354,10 +357,16 @@ class LammpsIce(IceBackend):
         x, e = self.x, self.e
         if self.nfloes <= MAX_FLOE_SERIES:
             w = e.masses
-            com = np.stack([np.bincount(e.floe_id, weights=w * x[:, k], minlength=self.nfloes)
+            v = self.v
+            nf = self.nfloes
+            com = np.stack([np.bincount(e.floe_id, weights=w * x[:, k], minlength=nf)
                             for k in range(3)], axis=1) / self._floe_masses[:, None]
-            for i in range(self.nfloes):
-                self._append(f"floe{i}", t, com=com[i].copy())
+            vel = np.stack([np.bincount(e.floe_id, weights=w * v[:, k], minlength=nf)
+                            for k in range(3)], axis=1) / self._floe_masses[:, None]
+            ke = 0.5 * np.bincount(e.floe_id, weights=w * np.sum(v * v, axis=1), minlength=nf)
+            for i in range(nf):
+                self._append(f"floe{i}", t, com=com[i].copy(), com_z=float(com[i, 2]),
+                             velocity=vel[i].copy(), kinetic=float(ke[i]))
         self._append("bonds", t, intact=self.intact, broken=int(broken))
         interval = self.scene.time.output_interval
         due = force_fsd or interval <= 0 or t >= self._next_output - 1e-12
@@ -395,7 +404,48 @@ class LammpsIce(IceBackend):
                  "stable_dt": float(self._limit), "dem_dt": float(self.model.dt),
                  "element_mass_min": self.mass_min}
         attrs.update({f"bond/{k}": float(v) for k, v in self.p.bond_constants().items()})
-        return attrs, {"floes/bin_edges": self.bins}
+        data = {"floes/bin_edges": self.bins, "floes/mass": self._floe_masses.copy()}
+        if self.nfloes <= MAX_FLOE_SERIES and self.p.stress_test is None:
+            data.update(self._hydrostatics())
+        return attrs, data
+
+    def _hydrostatics(self) -> dict[str, np.ndarray]:
+        """Still-water hydrostatics of each floe as its elements float (``ice_solver.buoyancy``:
+        each element a slab of its height), rigidly shifted in z from the built positions:
+        ``floes/equilibrium_z`` (m), the centre-of-mass height where the slabs' buoyancy
+        rho_w g sum V f_sub equals the weight; ``floes/heave_stiffness`` (N/m),
+        C = rho_w g sum V / h over the slabs that the water line cuts there (the discrete
+        waterplane area times rho_w g; the solid's is rho_w g A); ``floes/heave_period`` (s),
+        2 pi sqrt(M / C). The random packing makes them differ slightly from the solid's
+        (10 x 10 x 1 m at D = 0.5 m: waterplane 97.9 m^2, period 1.921 s against 1.9005 s)."""
+        from scipy.optimize import brentq  # noqa: PLC0415
+
+        from ice_solver.buoyancy import buoyancy_force  # noqa: PLC0415
+
+        e = self.e
+        rho, g = self.scene.water.density, self.scene.water.gravity
+        x0 = np.asarray(self.e.positions)
+        zeq = np.full(self.nfloes, np.nan)
+        stiff = np.full(self.nfloes, np.nan)
+        for i in range(self.nfloes):
+            sel = e.floe_id == i
+            z, h, vol = x0[sel, 2], e.heights[sel], e.volumes[sel]
+            w = float(e.masses[sel].sum()) * g
+            lo, hi = float(-(z + 0.5 * h).max()), float(-(z - 0.5 * h).min())
+
+            def excess(s):
+                return float(buoyancy_force(z + s, h, vol, 0.0, rho, g).sum()) - w
+            if not (excess(lo) > 0 > excess(hi)):
+                continue  # a floe heavier than water (or empty) has no floating equilibrium
+            s = brentq(excess, lo, hi, xtol=1e-10)
+            zs = z + s
+            cut = (zs - 0.5 * h < 0) & (zs + 0.5 * h > 0)
+            stiff[i] = rho * g * float(np.sum(vol[cut] / h[cut]))
+            zeq[i] = float(np.sum(e.masses[sel] * zs) / e.masses[sel].sum())
+        with np.errstate(invalid="ignore", divide="ignore"):
+            period = 2 * np.pi * np.sqrt(self._floe_masses / stiff)
+        return {"floes/equilibrium_z": zeq, "floes/heave_stiffness": stiff,
+                "floes/heave_period": period}
 
     def finish(self):
         attrs = {"bonds_intact": int(self.intact), "bonds_broken": int(self.model.nbonds0
