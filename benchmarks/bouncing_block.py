@@ -1,0 +1,272 @@
+"""Bouncing block (issue 5): heave period, peak ratios and energy budget of the coupled scenes,
+and error against wall time for the small release against linear theory.
+
+    python benchmarks/bouncing_block.py --ice-only     # rigid and lammps without water (~1 min)
+    python benchmarks/bouncing_block.py --small        # resolution scan, small release (~15 min)
+    python benchmarks/bouncing_block.py --paper        # 0.2 m release, rigid and lammps (~20 min)
+    python benchmarks/bouncing_block.py --run H5 ...   # analyse finished runs (no simulation)
+
+Every run goes through the CLI (``waveice run SCENE --set ...``) into a temporary folder (or
+``--keep DIR``); the analysis is ``coupler.report_scenes.bouncing_block`` (heave_summary,
+linear_reference, energy_budget; definitions in its docstring). Wall time: the run's
+``wall_time_total`` attribute (this machine, shared with other jobs; one thread per solver).
+
+Error against linear theory (``--small``): the run's heave summary beside the same summary of
+linear theory's Cummins series sampled at the run's window times: period error
+(T_run - T_lin) / T_lin, error of the first half-cycle ratio |a_1 / a_0| (the first trough
+against the release), and of the second |a_2 / a_1| (first peak against first trough).
+The rows of ``SMALL_ROWS`` vary cells (dx), sigma layers and, for the lammps backend, the
+element size D. ``rows()`` returns the table as a list of dicts for
+``benchmarks/coupled_accuracy.py``.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from coupler.report_scenes import bouncing_block as bb  # noqa: E402
+
+#: (label, scene file, overrides) of the small-release error-against-time scan
+SMALL_ROWS = [
+    ("5 m cells, 3 layers", "configs/bouncing_block_small.toml",
+     ["grid.nx=20", "grid.ny=20", "grid.dx=5.0", "grid.dy=5.0", "wave.nonhydrostatic.layers=3"]),
+    ("2.5 m cells, 3 layers", "configs/bouncing_block_small.toml",
+     ["wave.nonhydrostatic.layers=3"]),
+    ("2.5 m cells, 5 layers", "configs/bouncing_block_small.toml", []),
+    ("1.667 m cells, 5 layers", "configs/bouncing_block_small.toml",
+     ["grid.nx=60", "grid.ny=60", f"grid.dx={100 / 60!r}", f"grid.dy={100 / 60!r}"]),
+]
+
+#: lammps rows (element size D) of the same scan, 2.5 m cells and 5 layers
+LAMMPS_ROWS = [
+    ("lammps D = 0.5 m, 2.5 m cells, 5 layers", "configs/bouncing_block_small.toml",
+     ["ice.backend=lammps", "time.ice_dt=3.3e-4", "ice.lammps.diameter=0.5",
+      "ice.lammps.youngs_modulus=1e8", "ice.lammps.sigma_c=1e12"]),
+]
+
+PAPER_ROWS = [
+    ("rigid", "configs/bouncing_block_rigid.toml", []),
+    ("lammps D = 0.5 m", "configs/bouncing_block.toml", []),
+]
+
+ICE_ONLY = """
+[scene]
+name = "bouncing_block_ice_only"
+duration = {duration}
+[time]
+window = 0.05
+ice_dt = {ice_dt}
+[ice]
+backend = "{backend}"
+density = 920.0
+[ice.lammps]
+diameter = {diameter}
+youngs_modulus = 1e8
+sigma_c = 1e12
+[[ice.floes]]
+shape = "box"
+center = [0.0, 0.0]
+length = 10.0
+width = 10.0
+thickness = 1.0
+offset_z = 0.05
+"""
+
+
+def run(scene: str, overrides, out: Path, timeout: float = 1500.0) -> tuple[int, str]:
+    """``waveice run`` one scene; returns (exit code, last stderr line)."""
+    cmd = ["waveice", "run", str(ROOT / scene) if not Path(scene).is_absolute() else scene,
+           "--out", str(out), "--quiet"]
+    for o in overrides:
+        cmd += ["--set", o]
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+    except subprocess.TimeoutExpired:
+        return 124, f"timed out after {timeout:g} s"
+    tail = (p.stderr.strip().splitlines() or [""])[-1]
+    return p.returncode, tail
+
+
+def analyse(path: Path, budget: bool = False) -> dict:
+    """Heave summary of a finished run beside linear theory, wall time, iterations and (with
+    ``budget``) the first bounce's energy budget."""
+    with h5py.File(path, "r") as f:
+        s = bb.heave_series(f)
+        hs = bb.heave_summary(s["t"], s["a"])
+        sc = bb.scene_of(f)
+        lin = bb.linear_reference(s["release"], float(s["t"][-1]), s["t"],
+                                  depth=sc.get("grid", {}).get("depth", 5.0))["summary"]
+        it = f["coupling/windows/iterations"][:] if "coupling/windows/iterations" in f \
+            else np.zeros(1)
+        out = {"run": hs, "linear": lin, "wall": float(f.attrs.get("wall_time_total", np.nan)),
+               "status": str(f.attrs.get("status", "?")), "t_end": float(s["t"][-1]),
+               "iterations": float(it.mean()), "iterations_max": int(it.max()),
+               "z_eq": s["z_eq"], "backend": sc["ice"]["backend"],
+               "cells": int(f["wave"].attrs.get("cells", 0)) if "wave" in f else 0}
+        if budget:
+            try:
+                out["budget"] = bb.energy_budget(f)
+            except (KeyError, ValueError) as e:
+                out["budget"] = {"error": str(e)}
+    return out
+
+
+def _err(a, b):
+    return (a - b) / b if (np.isfinite(a) and np.isfinite(b) and b != 0) else math.nan
+
+
+def _ratio(hs, k):
+    r = hs["half_cycle_ratios"]
+    return float(r[k]) if r.size > k else math.nan
+
+
+def table_small(results) -> list[str]:
+    lines = ["| run | cells | T s | T linear s | T error | a1/a0 | lin | a2/a1 | lin | "
+             "error a1/a0 | error a2/a1 | iterations | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for label, r in results:
+        if "error" in r:
+            lines.append(f"| {label} | - | {r['error']} |||||||||||")
+            continue
+        h, lin = r["run"], r["linear"]
+        lines.append(
+            f"| {label} | {r['cells']} | {h['period']:.3f} | {lin['period']:.3f} | "
+            f"{100 * _err(h['period'], lin['period']):+.1f}% | {_ratio(h, 0):.3f} | "
+            f"{_ratio(lin, 0):.3f} | {_ratio(h, 1):.3f} | {_ratio(lin, 1):.3f} | "
+            f"{100 * _err(_ratio(h, 0), _ratio(lin, 0)):+.1f}% | "
+            f"{100 * _err(_ratio(h, 1), _ratio(lin, 1)):+.1f}% | {r['iterations']:.1f} | "
+            f"{r['wall']:.0f} |")
+    return lines
+
+
+def table_paper(results) -> list[str]:
+    lines = ["| run | extremes t s | extremes a m | period s | half-cycle ratios | "
+             "peak ratios | block lost kJ | fluid gained kJ | drag kJ | closure | "
+             "iterations | wall s |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for label, r in results:
+        if "error" in r:
+            lines.append(f"| {label} | {r['error']} |||||||||||")
+            continue
+        h, b = r["run"], r.get("budget", {})
+        if "error" in b or not b:
+            bt = f"{b.get('error', '-')} |||"
+        else:
+            bt = (f"{b['block_loss'] / 1e3:.1f} | {b['fluid_gain'] / 1e3:.1f} | "
+                  f"{b['drag'] / 1e3:.2f} | {100 * b['closure']:+.1f}% (t {b['t_a']:.2f}.."
+                  f"{b['t_b']:.2f} s)")
+        lines.append(
+            f"| {label} | {' '.join(f'{x:.2f}' for x in h['extreme_t'][:5])} | "
+            f"{' '.join(f'{x:+.3f}' for x in h['extreme_a'][:5])} | {h['period']:.3f} | "
+            f"{' '.join(f'{x:.2f}' for x in h['half_cycle_ratios'][:5])} | "
+            f"{' '.join(f'{x:.2f}' for x in h['peak_ratios'][:4])} | {bt} | "
+            f"{r['iterations']:.1f} | {r['wall']:.0f} |")
+    return lines
+
+
+def scan(rows, workdir: Path, budget=False) -> list[tuple[str, dict]]:
+    results = []
+    for i, (label, scene, sets) in enumerate(rows):
+        out = workdir / f"row{i}.h5"
+        rc, tail = run(scene, sets, out)
+        if rc != 0 and not out.exists():
+            results.append((label, {"error": f"exit {rc}: {tail}"}))
+            print(f"{label}: exit {rc}: {tail}", flush=True)
+            continue
+        r = analyse(out, budget)
+        if rc != 0:
+            label = f"{label} (exit {rc} at t = {r['t_end']:.2f} s: {tail[:80]})"
+        results.append((label, r))
+        print(f"{label}: done, wall {r['wall']:.0f} s", flush=True)
+    return results
+
+
+def rows(workdir: str | None = None, lammps: bool = False) -> list[dict]:
+    """The small-release error-against-time rows as dicts (for coupled_accuracy.py):
+    label, cells, period, period_linear, period_error, ratio1, ratio1_linear, ratio1_error,
+    ratio2, ratio2_linear, ratio2_error, wall."""
+    with tempfile.TemporaryDirectory() as d:
+        res = scan(SMALL_ROWS + (LAMMPS_ROWS if lammps else []), Path(workdir or d))
+    out = []
+    for label, r in res:
+        if "error" in r:
+            out.append({"label": label, "error": r["error"]})
+            continue
+        h, lin = r["run"], r["linear"]
+        out.append({"label": label, "cells": r["cells"], "period": h["period"],
+                    "period_linear": lin["period"], "period_error": _err(h["period"],
+                                                                         lin["period"]),
+                    "ratio1": _ratio(h, 0), "ratio1_linear": _ratio(lin, 0),
+                    "ratio1_error": _err(_ratio(h, 0), _ratio(lin, 0)),
+                    "ratio2": _ratio(h, 1), "ratio2_linear": _ratio(lin, 1),
+                    "ratio2_error": _err(_ratio(h, 1), _ratio(lin, 1)), "wall": r["wall"]})
+    return out
+
+
+def ice_only(workdir: Path):
+    """Rigid and lammps blocks without water: period against 2 pi sqrt(M / (rho g A))."""
+    from coupler.config import heave_period
+
+    T = heave_period(1.0, 920.0, 1025.0, 9.81)
+    print(f"ice only, released 0.05 m; solid hydrostatic period {T:.4f} s")
+    print("| backend | elements | discrete-buoyancy period s | measured period s | "
+          "error vs 1.9005 s | wall s |")
+    print("|---|---|---|---|---|---|")
+    for backend, D, dt in (("rigid", 0.5, 0.01), ("lammps", 0.5, 3.3e-4)):
+        p = workdir / f"ice_{backend}.toml"
+        p.write_text(ICE_ONLY.format(duration=8.0, ice_dt=dt, backend=backend, diameter=D))
+        out = workdir / f"ice_{backend}.h5"
+        rc, tail = run(str(p), [], out)
+        if rc != 0:
+            print(f"| {backend} | exit {rc}: {tail} |||||")
+            continue
+        with h5py.File(out) as f:
+            s = bb.heave_series(f)
+            te, ae = bb.extremes(s["t"], s["a"])
+            Tm = float(np.mean(np.diff(te[0::2]))) if te.size > 2 else math.nan
+            Td = float(f["ice/floes/heave_period"][0])
+            n = int(f["ice"].attrs.get("elements", f["ice"].attrs.get("quadrature_points", 0)))
+            print(f"| {backend} | {n} | {Td:.4f} | {Tm:.4f} | {100 * (Tm / T - 1):+.2f}% | "
+                  f"{float(f.attrs['wall_time_total']):.0f} |")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ice-only", action="store_true")
+    ap.add_argument("--small", action="store_true")
+    ap.add_argument("--lammps", action="store_true", help="--small: add the lammps rows")
+    ap.add_argument("--paper", action="store_true")
+    ap.add_argument("--run", nargs="+", help="analyse finished runs (HDF5) instead")
+    ap.add_argument("--keep", help="folder for the runs' HDF5 files (default: temporary)")
+    a = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(a.keep or d)
+        work.mkdir(parents=True, exist_ok=True)
+        if a.run:
+            res = [(p, analyse(Path(p), budget=True)) for p in a.run]
+            print("\n".join(table_paper(res)))
+            print()
+            print("\n".join(table_small(res)))
+        if a.ice_only:
+            ice_only(work)
+        if a.small:
+            res = scan(SMALL_ROWS + (LAMMPS_ROWS if a.lammps else []), work)
+            print("small release (0.05 m), against linear theory (Cummins, Yeung 1981):")
+            print("\n".join(table_small(res)))
+        if a.paper:
+            res = scan(PAPER_ROWS, work, budget=True)
+            print("paper case (0.2 m release, walls):")
+            print("\n".join(table_paper(res)))
+
+
+if __name__ == "__main__":
+    main()
