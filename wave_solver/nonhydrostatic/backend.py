@@ -5,7 +5,10 @@ Builds the model from a validated scene (``[grid]``, ``[time]``, ``[water]`` and
 window, the gauges (``/wave/gauges``: eta, u, v, w, p, p_dyn), the wave energy of the
 regions (``/wave/energy``: E per region, eq 15) and the domain totals (``/wave/totals``: mass,
 kinetic and potential energy); with objects (``[[wave.nonhydrostatic.objects]]``) their
-force and displacement (``/wave/object<i>``). Ice fields and objects become a lid on the
+force and displacement (``/wave/object<i>``); with ``snapshot_interval`` > 0 field snapshots
+(``/wave/snapshots``: eta and the covered mask, (time, ny, nx); ``/wave/transect<i>``: the x-z
+sections of ``transects``, see ``diagnostics.transect``), their coordinates as fixed datasets
+(``snapshots/x``, ``snapshots/y``, ``transect<i>/x``, ``transect<i>/y``). Ice fields and objects become a lid on the
 water (``Model.set_lid``, ``objects.py``); the force returned per cell is split from the ice
 side's buoyancy as ``_fields`` states.
 """
@@ -27,6 +30,8 @@ from .grid import SigmaGrid, depth_from_profile, depth_with_ghosts, read_bathyme
 from .model import Model
 
 KEY = "wave.nonhydrostatic"
+#: a window ending this close (s) before a snapshot time (whole ticks) records that snapshot
+SNAP_TOL = 1e-6
 
 
 def model_from_scene(scene) -> Model:
@@ -107,7 +112,9 @@ class NonhydrostaticWaves(WaveBackend):
         self.p = scene.wave.params
         self.model: Model | None = None
         self._rows: list[dict] = []
+        self._snaps: list[dict] = []  # snapshot rows (only windows ending on a snapshot time)
         self._saved = None
+        self._snap_next = None  # time (s) of the next snapshot; None: no snapshots
 
     # ---- set-up --------------------------------------------------------------------------
 
@@ -120,6 +127,9 @@ class NonhydrostaticWaves(WaveBackend):
         self._ice_cells = np.zeros(0, dtype=np.int64)
         if self.object_lid is not None:
             m.set_lid(self.object_lid, self.p.roughness if self.p.drag else None)
+        if self.p.snapshot_interval > 0:
+            self._snap_next = float(self.p.snapshot_start)
+            self._rows_j = [diagnostics.transect_row(m, y) for y in self.p.transects]
         self._record()
         gp = self.scene.grid
         return Grid(gp.x0, gp.y0, gp.dx, gp.dy, gp.nx, gp.ny,
@@ -136,12 +146,32 @@ class NonhydrostaticWaves(WaveBackend):
             ds["gauges/position"] = self.gauges.points.copy()
         if self.regions:
             ds["energy/regions"] = np.asarray(self.regions, dtype=np.float64)
+        if self._snap_next is not None:
+            g = m.grid
+            ds["snapshots/x"] = g.xc().copy()
+            ds["snapshots/y"] = g.yc().copy()
+            for i, j in enumerate(self._rows_j):
+                ds[f"transect{i}/x"] = g.xc().copy()
+                ds[f"transect{i}/y"] = np.array([g.yc()[j]])
+                ds[f"transect{i}/sigma"] = g.sigf.copy()
         return attrs, ds
 
     # ---- stepping ------------------------------------------------------------------------
 
     def propose_step(self) -> float:
-        return self.model.propose_dt()
+        """The model's step (CFL), shortened so that a window ends on the next snapshot
+        time (halved when the step would leave a remainder shorter than itself, so that no
+        sliver window follows)."""
+        dt = self.model.propose_dt()
+        if self._snap_next is not None:
+            rest = self._snap_next - self.model.t
+            dt_min = self.scene.time.dt_min
+            if rest >= dt_min:
+                if dt >= rest:
+                    dt = rest
+                elif dt > 0.5 * rest and 0.5 * rest >= dt_min:
+                    dt = 0.5 * rest
+        return dt
 
     def advance(self, t0, t1, ice: IceFields | None, want):
         m = self.model
@@ -219,6 +249,8 @@ class NonhydrostaticWaves(WaveBackend):
         if self.regions:
             row["energy"] = diagnostics.region_energy(m, self.regions)
         row["totals"] = dict(diagnostics.totals(m), drag_work=m.drag_work)  # J, Model._drag
+        if self._snap_next is not None and m.t >= self._snap_next - SNAP_TOL:
+            self._snapshot()
         if self.object_lid is not None:
             pm = getattr(self, "_p_lid_mean", None)
             F = objects.cell_forces(m, pm) if np.any(m.lid_mask) else np.zeros((m.grid.ny,
@@ -229,14 +261,38 @@ class NonhydrostaticWaves(WaveBackend):
                 row["objects"].append((F[f].sum(axis=0), s))
         self._rows.append(row)
 
+    def _snapshot(self):
+        """Record the fields of a snapshot (a window ending on, or just past, its time)."""
+        m = self.model
+        eta, cov = diagnostics.surface(m)
+        snap = {"t": m.t, "eta": eta, "covered": cov,
+                "transects": [diagnostics.transect(m, j) for j in self._rows_j]}
+        self._snaps.append(snap)
+        iv = self.p.snapshot_interval
+        while self._snap_next <= m.t + SNAP_TOL:
+            self._snap_next += iv
+
+    def _snapshot_series(self, out):
+        snaps, self._snaps = self._snaps, []
+        if not snaps:
+            return
+        t = np.array([s["t"] for s in snaps])
+        out["snapshots"] = {"t": t, "eta": np.stack([s["eta"] for s in snaps]),
+                            "covered": np.stack([s["covered"] for s in snaps])}
+        for i in range(len(self._rows_j)):
+            out[f"transect{i}"] = {"t": t}
+            for name in diagnostics.TRANSECT_NAMES:
+                out[f"transect{i}"][name] = np.stack([s["transects"][i][name] for s in snaps])
+
     def series(self):
-        if not self._rows:
-            return {}
-        rows, self._rows = self._rows, []
-        if self._saved is not None:  # rows kept since the save were handed out: drop all
-            self._saved = (self._saved[0], 0)
-        t = np.array([r["t"] for r in rows])
         out = {}
+        self._snapshot_series(out)
+        if self._saved is not None:  # rows kept since the save are handed out: drop all
+            self._saved = (self._saved[0], 0, 0, self._saved[3])
+        if not self._rows:
+            return out
+        rows, self._rows = self._rows, []
+        t = np.array([r["t"] for r in rows])
         if "gauges" in rows[0]:
             out["gauges"] = {"t": t}
             for name in diagnostics.Gauges.NAMES:
@@ -254,14 +310,16 @@ class NonhydrostaticWaves(WaveBackend):
         return out
 
     def save(self):
-        self._saved = (self.model.save(), len(self._rows))
+        self._saved = (self.model.save(), len(self._rows), len(self._snaps), self._snap_next)
 
     def restore(self):
         if self._saved is None:
             raise SimulationError("nonhydrostatic waves: restore without a save")
-        state, n = self._saved
+        state, n, n_snap, snap_next = self._saved
         self.model.restore(copy.deepcopy(state))
         del self._rows[n:]
+        del self._snaps[n_snap:]
+        self._snap_next = snap_next
 
     def finish(self):
         m = self.model

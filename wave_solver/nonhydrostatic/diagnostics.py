@@ -101,3 +101,41 @@ def totals(model) -> dict[str, float]:
     a = model.grid.dx * model.grid.dy
     return {"mass": model.rho * model.volume(), "kinetic": float(ke.sum() * a),
             "potential": float(pe.sum() * a)}
+
+
+def surface(model) -> tuple[np.ndarray, np.ndarray]:
+    """Plan view at the interior cells, (ny, nx) each: the column top D - h (m; the free
+    surface eta in open water, the floe bottom z_b under a lid) and the covered mask (int8,
+    1 under ice or an object)."""
+    return model.eta.copy(), (model.lid_mask != 0).astype(np.int8)
+
+
+def transect_row(model, y: float) -> int:
+    """Index of the grid row whose centre is nearest to y (m)."""
+    return int(np.argmin(np.abs(model.grid.yc() - y)))
+
+
+def transect(model, j: int) -> dict[str, np.ndarray]:
+    """x-z section along grid row j (paper Fig 5).
+
+    z (nz + 1, nx): heights of the sigma faces, z = -h + sigma D (m, paper eq 3); p_dyn
+    (nz + 1, nx): dynamic pressure on those faces, P_dyn = p + rho g (D - h) (Pa, eq 14: the
+    total pressure minus the still-water hydrostatic pressure -rho g z; under a lid D - h is
+    the floe bottom and p holds the lid pressure, so a floe at rest gives 0); u, w (nz, nx):
+    velocities at the layer centres (m/s); covered (nx,): 1 under a lid.
+    """
+    g = model.grid
+    jj = j + NG
+    sl = slice(NG, NG + g.nx)
+    D = model.D[jj, sl]
+    h = model.h[jj, sl]
+    z = -h[None] + g.sigf[:, None] * D[None]
+    p = model.pressure()[:, j, :]
+    p_dyn = p + model.rho * model.g * (D - h)[None]
+    return {"z": z, "p_dyn": p_dyn, "u": model.U[:, jj, sl] / D[None],
+            "w": model.W[:, jj, sl] / D[None],
+            "covered": (model.lid_mask[j] != 0).astype(np.int8)}
+
+
+#: the arrays of one transect snapshot (``transect``), in the order they are written
+TRANSECT_NAMES = ("z", "p_dyn", "u", "w", "covered")

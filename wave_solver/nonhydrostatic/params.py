@@ -152,6 +152,18 @@ class NonhydrostaticParams:
                                               "...]: regions whose wave energy per unit area "
                                               "(eq 15) is recorded.")
 
+    snapshot_interval: float = param(0.0, unit="s", ge=0, doc="Interval of field snapshots "
+                                     "(0: none): the surface elevation (/wave/snapshots: "
+                                     "eta, covered, (time, ny, nx)) and the x-z transects; "
+                                     "the wave step is shortened so that a window ends on "
+                                     "each snapshot time.")
+    snapshot_start: float = param(0.0, unit="s", ge=0, doc="Time of the first snapshot.")
+    transects: list[float] = param([], unit="m", doc="y of the x-z transects recorded at "
+                                   "each snapshot (/wave/transect<i>: z of the sigma faces, "
+                                   "P_dyn = p + rho g eta (eq 14) on them, u and w at the "
+                                   "layer centres, along the grid row nearest to y); need "
+                                   "snapshot_interval > 0.")
+
     def validate(self, scene, key):
         g = scene.grid
         for a, b in (("west", "east"), ("south", "north")):
@@ -198,6 +210,18 @@ class NonhydrostaticParams:
             if len(r) != 4 or r[1] <= r[0] or r[3] < r[2]:
                 raise scene.error(f"{key}.energy_regions.{i}", "bad region", r,
                                   "[x_a, x_b, y_a, y_b] with x_a < x_b, y_a <= y_b")
+        if self.transects and self.snapshot_interval <= 0:
+            raise scene.error(f"{key}.snapshot_interval", "transects are recorded at the "
+                              "snapshots", self.snapshot_interval,
+                              "an interval above 0 s")
+        for i, y in enumerate(self.transects):
+            if not (g.y0 <= y <= g.y1):
+                raise scene.error(f"{key}.transects.{i}", "transect outside the domain", y,
+                                  f"y in {g.y0}..{g.y1} m")
+        if self.snapshot_interval > 0 and self.snapshot_start > scene.scene.duration:
+            raise scene.error(f"{key}.snapshot_start", "first snapshot after the end of the "
+                              "run", self.snapshot_start,
+                              f"a time up to scene.duration = {scene.scene.duration} s")
         for side in SIDES:
             w = getattr(self, f"sponge_{side}")
             span = (g.x1 - g.x0) if side in ("west", "east") else (g.y1 - g.y0)
