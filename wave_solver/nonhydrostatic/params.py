@@ -64,14 +64,21 @@ class NonhydrostaticParams:
                                    "to O(dx^2)) or 'wide' (2 dx central, as NHWAVE).")
 
     # --- pressure Poisson solve
-    poisson_solver: str = param("auto", choices=("auto", "amg", "pyamg", "banded", "direct"),
+    poisson_solver: str = param("auto", choices=("auto", "amg", "amg_line", "pyamg", "banded",
+                                                 "direct"),
                                 doc="amg: Krylov (BiCGStab) preconditioned by smoothed-"
                                 "aggregation AMG (hierarchy from pyamg, cycles in numba); "
-                                "pyamg: the same all in pyamg; banded: exact banded LU for 2-D "
+                                "amg_line: the same with vertical-line Gauss-Seidel on the "
+                                "finest level where the vertical coupling dominates and an "
+                                "initial guess from the last solutions (least residual); "
+                                "pyamg: amg all in pyamg; banded: exact banded LU for 2-D "
                                 "flumes (ny = 1, x not periodic); direct: sparse LU "
-                                "(SuperLU); auto: banded where it applies, else amg.")
-    poisson_tol: float = param(1e-10, gt=0, lt=1, doc="Relative residual of the pressure "
-                               "solve.")
+                                "(SuperLU); auto: banded where it applies, else amg_line.")
+    poisson_tol: float = param(1e-8, gt=0, lt=1, doc="Relative residual of the pressure "
+                               "solve, norm(b - A P) / norm(b) (the banded and direct solves are "
+                               "exact); 1e-8 moves the surface of a 3-D standing wave by 1.5e-10 "
+                               "of its amplitude against an exact solve (benchmarks/"
+                               "README_wave.md).")
     poisson_maxiter: int = param(200, gt=0, doc="Krylov iterations per solve before the run "
                                  "stops with an error.")
     amg_rebuild: int = param(200, ge=1, doc="Solves between rebuilds of the AMG hierarchy "

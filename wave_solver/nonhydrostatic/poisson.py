@@ -12,15 +12,28 @@ it is built once; only ``data`` changes (through D). Solvers:
   the current matrix. The hierarchy is built from the matrix of one stage and reused for
   ``rebuild`` solves, or until a solve needs more than twice the iterations of the first one
   after the last rebuild: the matrix moves only with the free surface.
-* ``pyamg``: the same with pyamg's own BiCGStab and cycles (Python-level), for comparison.
+* ``amg_line``: the same BiCGStab and SA hierarchy with two changes that cut the work per
+  solve. (1) Vertical-line smoothing on the finest level where the vertical coupling
+  dominates: each column's tridiagonal block is solved exactly (Thomas) inside a block
+  Gauss-Seidel sweep over the columns (``line_gauss_seidel``), chosen when
+  ``vertical_ratio`` (sum |a_ij| within columns over sum |a_ij| between columns, about
+  dx^2 / (2 dz^2)) is at least 0.5 when the hierarchy is built; point Gauss-Seidel below.
+  (2) The initial guess of least residual in the span of the last ``history`` (6)
+  solutions (``mr_guess``; Fischer 1998, projection onto previous solutions), which
+  contains the model's guess. The hierarchy is rebuilt when the residual reduction per
+  iteration has halved against the first solve after the last rebuild. Measured in
+  ``benchmarks/wave_throughput.py`` (numbers in ``benchmarks/README_wave.md``).
+* ``pyamg``: the same as ``amg`` with pyamg's own BiCGStab and cycles (Python-level), for
+  comparison.
 * ``banded``: for 2-D flumes (ny = 1, x not periodic) the matrix, ordered with the sigma
   level fastest, is banded with nz + 1 diagonals on either side: LAPACK's banded LU (gbsv,
   through scipy.linalg.solve_banded) solves it exactly in O(n nz^2).
 * ``direct``: SuperLU factorisation of every matrix (scipy), for comparison.
-* ``auto``: ``banded`` where it applies, else ``amg``.
+* ``auto``: ``banded`` where it applies, else ``amg_line``.
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -29,6 +42,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from coupler.errors import SimulationError
+
+from numba import njit
 
 from . import kernels
 from .grid import SigmaGrid
@@ -92,14 +107,17 @@ class PressureSolver:
     """Solves -A P = -div* for P = dt p / rho (m^2/s) on the sigma faces."""
 
     def __init__(self, grid: SigmaGrid, codes, *, method="amg", tol=1e-10, maxiter=200,
-                 rebuild=200, levels: int | None = None):
+                 rebuild=200, levels: int | None = None, history: int = 6):
         self.grid = grid
         self.levels = grid.nz if levels is None else int(levels)
         self.n = grid.nx * grid.ny * self.levels
         banded_ok = grid.ny == 1 and codes[0] != kernels.PERIODIC
         self.sweeps = 1
         if method == "auto":
-            method = "banded" if banded_ok else "amg"
+            method = "banded" if banded_ok else "amg_line"
+        if method not in ("amg", "amg_line", "pyamg", "banded", "direct"):
+            raise ValueError(f"poisson_solver = {method!r}: not one of auto, amg, amg_line, "
+                             "pyamg, banded, direct")
         if method == "banded" and not banded_ok:
             raise ValueError("the banded pressure solver needs ny = 1 and no periodic x sides")
         self.method = method
@@ -115,6 +133,14 @@ class PressureSolver:
             self._ab_idx = (self.bw + rows - self.indices, self.indices.astype(np.int64))
             self._ab = np.zeros((2 * self.bw + 1, self.n))
         self.rhs = np.zeros(self.n)
+        self.history = int(history)
+        self.amg_options: dict = {}
+        self.line_smoother = None  # None: chosen from the matrix (vertical_ratio)
+        self.line_threshold = 0.5
+        self.line = False
+        self.vertical_ratio = float("nan")
+        self._hist: list[np.ndarray] = []
+        self.last_initial_residual = 1.0
         self.ml = None
         self._since = 0
         self._ref_iters = None
@@ -133,7 +159,7 @@ class PressureSolver:
     def solve(self, x0: np.ndarray, t: float) -> np.ndarray:
         A = self.matrix()
         b = self.rhs
-        bnorm = np.linalg.norm(b)
+        bnorm = math.sqrt(_dot(b, b))  # (numba: no BLAS threads)
         self.solves += 1
         if bnorm == 0.0:
             self.last_iterations = 0
@@ -154,6 +180,8 @@ class PressureSolver:
             self.last_iterations = 1
             self.iterations += 1
             return x
+        if self.method == "amg_line":
+            return self._solve_line(A, b, bnorm, x0, t)
         import pyamg
         if self.ml is None or self._since >= self.rebuild:
             t0 = time.perf_counter()
@@ -206,6 +234,103 @@ class PressureSolver:
         self.iterations += its
         return x
 
+    def _setup(self, A):
+        """(Re)build the pyamg hierarchy from A and pack it for the numba cycles."""
+        import pyamg
+        t0 = time.perf_counter()
+        # (a copy: pyamg may reorder or prune the matrix it is given in place)
+        self.ml = pyamg.smoothed_aggregation_solver(A.copy(), symmetry="nonsymmetric",
+                                                    max_coarse=100, **self.amg_options)
+        self._pack(self.ml)
+        if self.line_smoother is None:
+            self.vertical_ratio = vertical_ratio(A.indptr, A.indices, A.data, self.n,
+                                                 self.levels)
+            self.line = self.vertical_ratio >= self.line_threshold
+        else:
+            self.line = bool(self.line_smoother)
+        self.time_setup += time.perf_counter() - t0
+        self.setups += 1
+        self._since = 0
+        self._ref_iters = None
+
+    def _guess(self, A, b, x0):
+        """Initial guess of minimal residual over the span of the last ``history`` solutions
+        (a Galerkin-free extrapolation in time: min |b - A V c| over c, V the stored
+        solutions; Fischer 1998, Comput. Methods Appl. Mech. Engrg. 163, projection onto
+        previous solutions). The model's own guess x0 (the last solution scaled to this dt)
+        lies in that span; where it does not (after a restore, or the first solve) the
+        history restarts from x0. Never worse than x0 in the residual norm."""
+        h = self._hist
+        x0 = np.ascontiguousarray(x0, dtype=np.float64)
+        if h and not parallel_to(x0, h[-1], 1e-12):
+            h.clear()
+        if not h:
+            return np.array(x0, dtype=np.float64)
+        V = np.stack(h)
+        x = np.zeros(self.n)
+        hh = self._h
+        mr_guess(hh["a_ptr"], hh["a_ind"], hh["a_dat"], self.n, V, b, x)
+        return x
+
+    def _solve_line(self, A, b, bnorm, x0, t, retry=True):
+        if self.ml is None or self._since >= self.rebuild:
+            self._setup(A)
+        h = self._h
+        nnz0 = self.data.size
+        h["a_dat"][:nnz0] = self.data
+        t0 = time.perf_counter()
+        if self.line:
+            bad = line_factor(h["a_ptr"], h["a_ind"], h["a_dat"], self.n, self.levels,
+                              h["sub"], h["cp"], h["w"])
+        else:
+            bad = -1
+            kernels.csr_diagonal(h["a_ptr"], 0, h["a_ind"], h["a_dat"], 0, self.n, h["diag"], 0)
+        if bad >= 0:
+            raise SimulationError(
+                f"nonhydrostatic wave solver: zero or non-finite pivot in the vertical line "
+                f"solve of the pressure equation at t = {t:.6g} s (row {bad}, column "
+                f"{bad // self.levels})")
+        x = self._guess(A, b, x0)
+        its, rel, rel0 = bicgstab_line(
+            x, b, self.tol, self.maxiter, h["nlev"], h["n"], h["a_ptr"], h["a_po"],
+            h["a_ind"], h["a_dat"], h["a_no"], h["diag"], h["p_ptr"], h["p_po"], h["p_ind"],
+            h["p_dat"], h["p_no"], h["r_ptr"], h["r_po"], h["r_ind"], h["r_dat"], h["r_no"],
+            h["v_off"], h["cinv"], self.levels, h["sub"], h["cp"], h["w"], h["xs"], h["bs"],
+            h["rs"], self.line)
+        self.time_solve += time.perf_counter() - t0
+        self._since += 1
+        if not (rel < self.tol) or not np.all(np.isfinite(x)):
+            if retry and self._since > 1:  # retry once with a fresh hierarchy
+                self._since = self.rebuild
+                return self._solve_line(A, b, bnorm, x0, t, retry=False)
+            raise SimulationError(
+                f"nonhydrostatic wave solver: pressure solve did not converge at t = {t:.6g} s "
+                f"(relative residual {rel:.3g} after {its} BiCGStab iterations, tolerance "
+                f"{self.tol:g})")
+        # an old hierarchy is rebuilt when the residual reduction per iteration has halved
+        # (in decades) against the first solve after the last rebuild
+        if its >= 3 and rel0 > 0 and rel > 0:
+            rate = math.log(rel / rel0) / its
+            if self._ref_iters is None:
+                self._ref_iters = rate
+            elif its >= 4 and rate > 0.5 * self._ref_iters:
+                self._since = self.rebuild
+        self.last_iterations = its
+        self.iterations += its
+        self.last_initial_residual = rel0
+        self._hist.append(x.copy())
+        if len(self._hist) > self.history:
+            del self._hist[0]
+        return x
+
+    def save_state(self) -> list:
+        """The solution history of ``amg_line``'s initial guess: part of the model's state
+        for an exact repeat after restore (``restore_state``)."""
+        return [v.copy() for v in self._hist]
+
+    def restore_state(self, hist) -> None:
+        self._hist = [v.copy() for v in hist] if hist is not None else []
+
     def _pack(self, ml):
         """Flatten pyamg's hierarchy into the arrays of ``kernels.amg_vcycle``; level 0's
         pattern is this solver's own (its values are refreshed every solve)."""
@@ -247,8 +372,12 @@ class PressureSolver:
         for l in range(1, len(n)):
             kernels.csr_diagonal(out["a_ptr"], out["a_po"][l], out["a_ind"], out["a_dat"],
                                  out["a_no"][l], n[l], out["diag"], v_off[l])
-        out["cinv"] = np.linalg.inv(mats["a"][-1].toarray())
+        try:
+            out["cinv"] = np.linalg.inv(mats["a"][-1].toarray())
+        except np.linalg.LinAlgError:  # a singular coarsest matrix: least-squares solve
+            out["cinv"] = np.linalg.pinv(mats["a"][-1].toarray())
         out["xs"], out["bs"], out["rs"] = np.zeros(tot), np.zeros(tot), np.zeros(tot)
+        out["sub"], out["cp"], out["w"] = np.zeros(n[0]), np.zeros(n[0]), np.zeros(n[0])
         self._h = out
 
     def stats(self) -> dict:
@@ -256,3 +385,281 @@ class PressureSolver:
                 "iterations_per_solve": self.iterations / max(self.solves, 1),
                 "amg_setups": self.setups, "time_setup_s": self.time_setup,
                 "time_solve_s": self.time_solve}
+
+
+# ---------------------------------------------------------------------------------------------
+# amg_line: SA-AMG whose finest level is smoothed by vertical-line (column) Gauss-Seidel
+#
+# The unknowns of a column are contiguous (flat index col * nl + m) and the column's own
+# entries of the operator are tridiagonal in m (offsets dm = -1, 0, 1; the mirrored neighbours
+# of wall and inflow sides fold into the same three). Block Gauss-Seidel with these nl x nl
+# blocks solves each column exactly (Thomas algorithm) with the neighbouring columns' latest
+# values on the right side: a line relaxation, robust where the vertical coupling dominates
+# (dx^2 / (2 dz^2) above about 1, the bouncing-block tank at dx = 2 m), as point smoothers are
+# not (Trottenberg, Oosterlee & Schueller 2001, Multigrid, sections 5.1-5.2: line relaxation in
+# the strongly coupled direction plus standard coarsening).
+
+
+@njit(cache=True)
+def line_factor(ptr, ind, dat, n, nl, sub, cp, w):
+    """Thomas factors of every column's tridiagonal block of the CSR matrix (ptr, ind, dat):
+    ``sub[r]`` the coupling of row r to r - 1, ``cp[r]`` the modified super-diagonal and
+    ``w[r]`` the inverse modified pivot. Returns the first row whose pivot is not finite or
+    zero (-1 if none)."""
+    for c in range(n // nl):
+        r0 = c * nl
+        cprev = 0.0
+        for m in range(nl):
+            r = r0 + m
+            a = 0.0
+            b = 0.0
+            up = 0.0
+            for q in range(ptr[r], ptr[r + 1]):
+                k = ind[q]
+                if k == r:
+                    b = dat[q]
+                elif k == r - 1 and m > 0:
+                    a = dat[q]
+                elif k == r + 1 and m < nl - 1:
+                    up = dat[q]
+            piv = b - a * cprev
+            if piv == 0.0 or not np.isfinite(piv):
+                return r
+            w[r] = 1.0 / piv
+            sub[r] = a
+            cprev = up * w[r]
+            cp[r] = cprev
+    return -1
+
+
+@njit(cache=True)
+def line_gauss_seidel(ptr, ind, dat, n, nl, sub, cp, w, x, b, forward):
+    """One block Gauss-Seidel sweep over the columns (forward or backward order), each
+    column solved exactly: x_c = B_c^-1 (b_c - sum over the other columns of A_cd x_d)."""
+    ncol = n // nl
+    d = np.empty(nl)
+    for step in range(ncol):
+        c = step if forward else ncol - 1 - step
+        r0 = c * nl
+        r1 = r0 + nl
+        for m in range(nl):
+            r = r0 + m
+            s = b[r]
+            for q in range(ptr[r], ptr[r + 1]):
+                k = ind[q]
+                if k < r0 or k >= r1:
+                    s -= dat[q] * x[k]
+            if m > 0:
+                s -= sub[r] * d[m - 1]
+            d[m] = s * w[r]
+        x[r1 - 1] = d[nl - 1]
+        for m in range(nl - 2, -1, -1):
+            r = r0 + m
+            x[r] = d[m] - cp[r] * x[r + 1]
+
+
+@njit(cache=True)
+def vcycle_line(nlev, n, a_ptr, a_po, a_ind, a_dat, a_no, diag, p_ptr, p_po, p_ind, p_dat,
+                p_no, r_ptr, r_po, r_ind, r_dat, r_no, v_off, cinv, nl, sub, cp, w, rhs, out,
+                xs, bs, rs, line):
+    """One V(1,1) cycle for A_0 out = rhs from out = 0: forward line Gauss-Seidel before and
+    backward after the coarse correction on level 0, point Gauss-Seidel on the coarser
+    levels (as ``kernels.amg_vcycle``), dense solve on the coarsest."""
+    n0 = n[0]
+    for i in range(n0):
+        bs[i] = rhs[i]
+    for l in range(nlev - 1):
+        vo = v_off[l]
+        for i in range(n[l]):
+            xs[vo + i] = 0.0
+        if l == 0 and line:
+            line_gauss_seidel(a_ptr, a_ind, a_dat, n0, nl, sub, cp, w, xs, bs, True)
+        else:
+            kernels._gauss_seidel(a_ptr, a_po[l], a_ind, a_dat, a_no[l], diag, n[l], xs, bs,
+                                  vo, True, 1)
+        kernels._spmv(a_ptr, a_po[l], a_ind, a_dat, a_no[l], n[l], xs, vo, rs, vo, False)
+        for i in range(n[l]):
+            rs[vo + i] = bs[vo + i] - rs[vo + i]
+        kernels._spmv(r_ptr, r_po[l], r_ind, r_dat, r_no[l], n[l + 1], rs, vo, bs,
+                      v_off[l + 1], False)
+    lc = nlev - 1
+    vc = v_off[lc]
+    nc = n[lc]
+    for i in range(nc):
+        s = 0.0
+        for j in range(nc):
+            s += cinv[i, j] * bs[vc + j]
+        xs[vc + i] = s
+    for l in range(nlev - 2, -1, -1):
+        vo = v_off[l]
+        kernels._spmv(p_ptr, p_po[l], p_ind, p_dat, p_no[l], n[l], xs, v_off[l + 1], xs, vo,
+                      True)
+        if l == 0 and line:
+            line_gauss_seidel(a_ptr, a_ind, a_dat, n0, nl, sub, cp, w, xs, bs, False)
+        else:
+            kernels._gauss_seidel(a_ptr, a_po[l], a_ind, a_dat, a_no[l], diag, n[l], xs, bs,
+                                  vo, False, 1)
+    for i in range(n0):
+        out[i] = xs[i]
+
+
+@njit(cache=True)
+def _dot(a, b):
+    s = 0.0
+    for i in range(a.size):
+        s += a[i] * b[i]
+    return s
+
+
+@njit(cache=True)
+def bicgstab_line(x, b, tol, maxiter, nlev, n, a_ptr, a_po, a_ind, a_dat, a_no, diag, p_ptr,
+                  p_po, p_ind, p_dat, p_no, r_ptr, r_po, r_ind, r_dat, r_no, v_off, cinv, nl,
+                  sub, cp, w, xs, bs, rs, line):
+    """Right-preconditioned BiCGStab (van der Vorst 1992) for A_0 x = b, one ``vcycle_line``
+    per preconditioning; x holds the initial guess and the result. Stops when
+    |b - A x| < tol |b|. Returns (iterations, final relative residual, initial relative
+    residual)."""
+    m = n[0]
+    r = np.empty(m)
+    kernels._spmv(a_ptr, a_po[0], a_ind, a_dat, a_no[0], m, x, 0, r, 0, False)
+    for i in range(m):
+        r[i] = b[i] - r[i]
+    bn = math.sqrt(_dot(b, b))
+    if bn == 0.0:
+        for i in range(m):
+            x[i] = 0.0
+        return 0, 0.0, 0.0
+    rel0 = math.sqrt(_dot(r, r)) / bn
+    rel = rel0
+    if rel < tol:
+        return 0, rel, rel0
+    rh = r.copy()
+    p = np.zeros(m)
+    v = np.zeros(m)
+    y = np.empty(m)
+    z = np.empty(m)
+    s = np.empty(m)
+    t = np.empty(m)
+    rho = 1.0
+    alpha = 1.0
+    omega = 1.0
+    for it in range(1, maxiter + 1):
+        rho_new = _dot(rh, r)
+        beta = (rho_new / rho) * (alpha / omega)
+        rho = rho_new
+        for i in range(m):
+            p[i] = r[i] + beta * (p[i] - omega * v[i])
+        vcycle_line(nlev, n, a_ptr, a_po, a_ind, a_dat, a_no, diag, p_ptr, p_po, p_ind, p_dat,
+                    p_no, r_ptr, r_po, r_ind, r_dat, r_no, v_off, cinv, nl, sub, cp, w, p, y,
+                    xs, bs, rs, line)
+        kernels._spmv(a_ptr, a_po[0], a_ind, a_dat, a_no[0], m, y, 0, v, 0, False)
+        alpha = rho / _dot(rh, v)
+        sn = 0.0
+        for i in range(m):
+            s[i] = r[i] - alpha * v[i]
+            sn += s[i] * s[i]
+        if math.sqrt(sn) / bn < tol:
+            for i in range(m):
+                x[i] += alpha * y[i]
+            return it, math.sqrt(sn) / bn, rel0
+        vcycle_line(nlev, n, a_ptr, a_po, a_ind, a_dat, a_no, diag, p_ptr, p_po, p_ind, p_dat,
+                    p_no, r_ptr, r_po, r_ind, r_dat, r_no, v_off, cinv, nl, sub, cp, w, s, z,
+                    xs, bs, rs, line)
+        kernels._spmv(a_ptr, a_po[0], a_ind, a_dat, a_no[0], m, z, 0, t, 0, False)
+        tt = _dot(t, t)
+        omega = _dot(t, s) / tt if tt > 0 else 0.0
+        rn = 0.0
+        for i in range(m):
+            x[i] += alpha * y[i] + omega * z[i]
+            r[i] = s[i] - omega * t[i]
+            rn += r[i] * r[i]
+        rel = math.sqrt(rn) / bn
+        if not math.isfinite(rel) or rel < tol or omega == 0.0:
+            return it, rel, rel0
+    return maxiter, rel, rel0
+
+
+@njit(cache=True)
+def mr_guess(ptr, ind, dat, n, V, b, x):
+    """x = V^T c minimising |b - A V^T c| (rows of V: previous solutions): modified
+    Gram-Schmidt (twice) on the columns A v_k, dropping those that are (numerically) in the
+    span of the earlier ones. Returns the residual norm of x."""
+    m = V.shape[0]
+    Q = np.zeros((m, n))
+    R = np.zeros((m, m))
+    keep = np.zeros(m, dtype=np.bool_)
+    for k in range(m):
+        q = Q[k]
+        kernels._spmv(ptr, 0, ind, dat, 0, n, V[k], 0, q, 0, False)
+        nrm0 = math.sqrt(_dot(q, q))
+        if nrm0 == 0.0:
+            continue
+        for _ in range(2):
+            for j in range(k):
+                if keep[j]:
+                    c = _dot(Q[j], q)
+                    R[j, k] += c
+                    for i in range(n):
+                        q[i] -= c * Q[j, i]
+        nrm = math.sqrt(_dot(q, q))
+        if nrm < 1e-10 * nrm0:
+            continue
+        keep[k] = True
+        R[k, k] = nrm
+        for i in range(n):
+            q[i] /= nrm
+    # c solves R c = Q^T b on the kept columns (back substitution)
+    g = np.zeros(m)
+    res = b.copy()
+    for k in range(m):
+        if keep[k]:
+            g[k] = _dot(Q[k], b)
+            for i in range(n):
+                res[i] -= g[k] * Q[k, i]
+    c = np.zeros(m)
+    for k in range(m - 1, -1, -1):
+        if keep[k]:
+            s = g[k]
+            for j in range(k + 1, m):
+                if keep[j]:
+                    s -= R[k, j] * c[j]
+            c[k] = s / R[k, k]
+    for k in range(m):
+        if c[k] != 0.0:
+            for i in range(n):
+                x[i] += c[k] * V[k, i]
+    return math.sqrt(_dot(res, res))
+
+
+@njit(cache=True)
+def parallel_to(x, y, rtol):
+    """Whether x = s y for some s to within rtol |x| (y nonzero)."""
+    yy = _dot(y, y)
+    if yy == 0.0:
+        return False
+    sc = _dot(x, y) / yy
+    e = 0.0
+    for i in range(x.size):
+        d = x[i] - sc * y[i]
+        e += d * d
+    return math.sqrt(e) <= rtol * math.sqrt(_dot(x, x))
+
+
+@njit(cache=True)
+def vertical_ratio(ptr, ind, dat, n, nl):
+    """Strength of the vertical coupling: sum of |a_ij| over the off-diagonal entries within
+    each column (i, j in the same column) over the sum of |a_ij| between different columns.
+    About dx^2 / (2 dz^2) for the sigma Laplacian."""
+    v = 0.0
+    hz = 0.0
+    for r in range(n):
+        r0 = (r // nl) * nl
+        for q in range(ptr[r], ptr[r + 1]):
+            k = ind[q]
+            if k == r:
+                continue
+            if r0 <= k < r0 + nl:
+                v += abs(dat[q])
+            else:
+                hz += abs(dat[q])
+    return v / hz if hz > 0 else np.inf

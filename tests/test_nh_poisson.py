@@ -1,0 +1,170 @@
+"""The 3-D pressure solve `amg_line` (wave_solver/nonhydrostatic/poisson.py): its answer against
+SuperLU, its iteration count against the point-smoothed `amg`, the vertical-line smoother's
+choice, the initial guess from previous solutions, and its failure modes."""
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+from coupler.errors import SimulationError
+from wave_solver.nonhydrostatic import kernels
+from wave_solver.nonhydrostatic.grid import NG, SigmaGrid, depth_with_ghosts, sigma_levels
+from wave_solver.nonhydrostatic.model import Model
+from wave_solver.nonhydrostatic.poisson import PressureSolver
+
+W, P_ = kernels.WALL, kernels.PERIODIC
+
+
+def state(nx=14, ny=12, nz=5, dx=2.0, depth=5.0, codes=(W, W, P_, P_), seed=3):
+    """A 3-D basin with a sloping bed, a wavy surface and random velocities (m, m/s)."""
+    g = SigmaGrid(nx, ny, nz, dx, dx, 0.0, 0.0, sigma_levels(nz))
+    x, y = np.meshgrid(g.xc(), g.yc())
+    L = nx * dx
+    h = depth_with_ghosts(g, depth * (1.0 + 0.2 * x / L), codes)
+    D = h.copy()
+    D[g.interior] += 0.02 * depth * np.cos(2 * np.pi * x / L) * np.cos(2 * np.pi * y / (ny * dx))
+    kernels.fill_ghosts(D[None], NG, nx, ny, *codes, 1.0, 1.0)
+    rng = np.random.default_rng(seed)
+    U, V, Wv = (0.05 * rng.standard_normal(g.shape3) for _ in range(3))
+    for a, px, py in ((U, -1.0, 1.0), (V, 1.0, -1.0), (Wv, 1.0, 1.0)):
+        kernels.fill_ghosts(a, NG, nx, ny, *codes, px, py)
+    return g, codes, h, D, U, V, Wv
+
+
+def solver(st, method, tol=1e-8):
+    g, codes, h, D, U, V, Wv = st
+    s = PressureSolver(g, codes, method=method, tol=tol)
+    kernels.assemble_poisson(D, h, U, V, Wv, np.zeros((g.ny, g.nx)), g.sigf, g.sigc, g.dsig,
+                             g.dsd, NG, g.nx, g.ny, g.dx, g.dy, True, *codes, s.slot_pos,
+                             s.data, s.rhs)
+    return s
+
+
+def rel_residual(s, x):
+    return np.linalg.norm(s.matrix() @ x - s.rhs) / np.linalg.norm(s.rhs)
+
+
+def test_amg_line_matches_superlu_in_3d():
+    """dx = 2 m over 5 m of water in 5 layers (the bouncing-block tank): the line-smoothed
+    solve reaches its tolerance and agrees with SuperLU to within the tolerance times a
+    modest condition factor."""
+    st = state()
+    d = solver(st, "direct")
+    x_ref = d.solve(np.zeros(d.n), 0.0)
+    for tol in (1e-8, 1e-11):
+        s = solver(st, "amg_line", tol=tol)
+        x = s.solve(np.zeros(s.n), 0.0)
+        assert s.line  # vertical coupling dominates here
+        assert rel_residual(s, x) < tol
+        err = np.linalg.norm(x - x_ref) / np.linalg.norm(x_ref)
+        assert err < 100 * tol, err
+
+
+def test_line_smoother_needs_fewer_iterations_than_point_smoother():
+    """From a zero guess to 1e-10 on the tank problem: at most 6 BiCGStab iterations with the
+    vertical-line smoother; the point Gauss-Seidel `amg` (the previous default) needs more
+    than 6 (measured: 6 and 8)."""
+    st = state(nx=20, ny=20)
+    s_old = solver(st, "amg", tol=1e-10)
+    s_old.solve(np.zeros(s_old.n), 0.0)
+    s_new = solver(st, "amg_line", tol=1e-10)
+    s_new.solve(np.zeros(s_new.n), 0.0)
+    assert s_new.last_iterations <= 6 < s_old.last_iterations, \
+        (s_new.last_iterations, s_old.last_iterations)
+
+
+@pytest.mark.parametrize("dx, nz, expect_line", [(2.0, 5, True), (0.5, 5, False)])
+def test_vertical_ratio_and_smoother_choice(dx, nz, expect_line):
+    """vertical_ratio ~ dx^2 / (2 dz^2) of the sigma Laplacian (2.0 and 0.125 here); the
+    line smoother is taken from 0.5 up."""
+    st = state(dx=dx, nz=nz)
+    s = solver(st, "amg_line")
+    s.solve(np.zeros(s.n), 0.0)
+    dz = 5.0 / nz
+    assert s.vertical_ratio == pytest.approx(dx ** 2 / (2 * dz ** 2), rel=0.35)
+    assert s.line is expect_line
+
+
+def test_amg_line_with_ice_lid_matches_superlu():
+    """The lid matrix (nz + 1 levels; open columns' top rows are P = 0, covered columns' top
+    level the lid pressure) of a model step with a fixed 10 x 10 m block of draft 0.9 m in the
+    tank (dx = 2 m, 5 layers): the line solve of each column includes the lid level."""
+    nx = ny = 16
+    g = SigmaGrid(nx, ny, 5, 2.0, 2.0, 0.0, 0.0, sigma_levels(5))
+    h = depth_with_ghosts(g, np.full((ny, nx), 5.0), (W, W, W, W))
+    m = Model(g, h, poisson_solver="amg_line", poisson_tol=1e-9)
+    x, y = np.meshgrid(g.xc(), g.yc())
+    m.set_surface(0.05 * np.cos(2 * np.pi * x / 32.0))
+    cov = ((np.abs(x - 16.0) < 5.0) & (np.abs(y - 16.0) < 5.0)).astype(np.int8)
+    zb = np.where(cov != 0, -0.9, 0.0)
+    m.set_lid(lambda t: (cov, zb, np.zeros((ny, nx)), np.zeros((ny, nx, 3))))
+    m.step(m.propose_dt())
+    s = m.lid_solver
+    assert s.method == "amg_line" and s.levels == 6 and s.line
+    x_ref = spla.spsolve(s.matrix().tocsc(), s.rhs)
+    xs = s.solve(np.zeros(s.n), 0.0)
+    assert rel_residual(s, xs) < 1e-9
+    assert np.linalg.norm(xs - x_ref) / np.linalg.norm(x_ref) < 1e-7
+    top = xs.reshape(ny, nx, 6)[..., -1]
+    assert np.abs(top[cov == 0]).max() < 1e-12 * np.abs(xs).max()  # free surface: P = 0
+    assert np.abs(top[cov == 1]).min() > 0
+
+
+def rotating_rhs(s, b1, b2, k):
+    s.rhs[:] = np.cos(0.3 * k) * b1 + np.sin(0.3 * k) * b2
+
+
+def test_guess_from_previous_solutions():
+    """Right sides rotating in a plane (fixed matrix): the solutions span two dimensions, so
+    after two solves the least-residual guess over the stored solutions is exact to the
+    tolerance, where the model's own guess (the last solution) leaves a residual of order
+    0.3 of |b|. A guess not parallel to the last solution (a restore) restarts the history."""
+    st = state()
+    s = solver(st, "amg_line", tol=1e-10)
+    b1 = s.rhs.copy()
+    b2 = np.roll(b1, 7)
+    x = np.zeros(s.n)
+    for k in range(5):
+        rotating_rhs(s, b1, b2, k)
+        plain = rel_residual(s, x)
+        x = s.solve(x, 0.0)
+        if k >= 2:
+            assert plain > 0.05
+            assert s.last_initial_residual < 1e-7
+            assert s.last_iterations <= 1
+    rotating_rhs(s, b1, b2, 5)
+    other = np.random.default_rng(0).standard_normal(s.n)
+    s.solve(other, 0.0)
+    assert s.last_initial_residual == pytest.approx(rel_residual(s, other), rel=1e-9)
+
+
+def test_saved_history_repeats_a_solve_exactly():
+    st = state()
+    s = solver(st, "amg_line", tol=1e-8)
+    b1 = s.rhs.copy()
+    b2 = np.roll(b1, 5)
+    x = np.zeros(s.n)
+    for k in range(3):
+        rotating_rhs(s, b1, b2, k)
+        x = s.solve(x, 0.0)
+    saved, x_saved = s.save_state(), x.copy()
+    rotating_rhs(s, b1, b2, 3)
+    first = s.solve(x, 0.0).copy()
+    rotating_rhs(s, b1, b2, 4)
+    s.solve(first, 0.0)
+    s.restore_state(saved)
+    rotating_rhs(s, b1, b2, 3)
+    np.testing.assert_array_equal(s.solve(x_saved, 0.0), first)
+
+
+def test_bad_solver_name_and_singular_column_are_named():
+    st = state()
+    with pytest.raises(ValueError, match="'amg-line'"):
+        PressureSolver(st[0], st[1], method="amg-line")
+    s = solver(st, "amg_line")
+    s.solve(np.zeros(s.n), 0.0)  # hierarchy from the good matrix
+    nl = s.levels
+    rows = np.arange(3 * nl, 4 * nl)  # column 3: all entries zero
+    for r in rows:
+        s.data[s.indptr[r]:s.indptr[r + 1]] = 0.0
+    with pytest.raises(SimulationError, match=r"column 3\)"):
+        s.solve(np.zeros(s.n), 1.5)
