@@ -21,9 +21,9 @@ benchmarks/README_single_floe.md):
   cylinder from matched eigenfunctions (``wave_solver.analytic.heave``: exciting force X3,
   added mass A33, radiation damping B33; Z / A = X3 / (C - omega^2 (M + A33) - i omega B33));
 - the perturbation field eta(floe) - eta(no floe) at one time (cells under the floe left
-  out) and its dominant radial wavelength: the wavenumber k that maximises
-  |sum eta' exp(-i k r)| over an annulus around the floe (a radial Fourier projection; a
-  concentric wave pattern cos(k r - omega t) gives its k), beside the open-water wavelength of
+  out) and its dominant radial wavelength: the wavenumber k of the concentric wave
+  (a cos k r + b sin k r) / sqrt(r) that explains most of its variance over an annulus
+  around the floe (``radial_spectrum``), beside the open-water wavelength of
   linear theory and of the floe-free run's surface along the flume;
 - the x-z transect of dynamic pressure P_dyn = p + rho g eta (eq 14) and velocity (Fig 5).
 """
@@ -222,22 +222,33 @@ def perturbation(floe: h5py.File, open_: h5py.File, t: float):
 
 
 def radial_spectrum(x, y, field, centre, r_min: float, r_max: float, k):
-    """|sum field(r) exp(-i k r)| / n over the cells with r_min <= r <= r_max around centre
-    (m), for each wavenumber in k (rad/m); NaN cells left out. The peak is the radial
-    wavenumber of a concentric pattern."""
+    """Fraction of the variance of ``field`` over the cells with r_min <= r <= r_max around
+    centre (m) explained by a concentric wave of wavenumber k, (a cos k r + b sin k r) /
+    sqrt(r) (the far field of waves radiated from a point, amplitude ~ r^-1/2), least squares
+    in a, b for each k (rad/m) of ``k``; NaN cells left out. The peak is the radial
+    wavenumber of a concentric pattern (both phases are fitted, so the finite annulus does
+    not bias it the way a one-sided projection exp(-i k r) would)."""
     X, Y = np.meshgrid(x, y)
     r = np.hypot(X - centre[0], Y - centre[1])
     sel = (r >= r_min) & (r <= r_max) & np.isfinite(field)
     rs, fs = r[sel], field[sel] - np.nanmean(field[sel])
     k = np.asarray(k, dtype=np.float64)
-    return np.abs(np.exp(-1j * np.outer(k, rs)) @ fs) / max(1, rs.size)
+    w = 1.0 / np.sqrt(rs)
+    c = np.cos(np.outer(k, rs)) * w
+    s = np.sin(np.outer(k, rs)) * w
+    cc, ss, cs = (c * c).sum(1), (s * s).sum(1), (c * s).sum(1)
+    cf, sf_ = c @ fs, s @ fs
+    det = cc * ss - cs * cs
+    a = (ss * cf - cs * sf_) / det
+    b = (cc * sf_ - cs * cf) / det
+    total = float(fs @ fs)
+    return (a * cf + b * sf_) / total if total > 0 else np.zeros_like(k)
 
 
 def dominant_wavelength(x, y, field, centre, r_min: float, r_max: float) -> float:
     """Wavelength (m) of the peak of ``radial_spectrum`` over 10..100 m, refined by a
     parabola through the peak and its neighbours."""
-    k = 2 * np.pi / np.linspace(100.0, 10.0, 600)
-    k = np.sort(k)
+    k = np.sort(2 * np.pi / np.linspace(100.0, 10.0, 600))
     s = radial_spectrum(x, y, field, centre, r_min, r_max, k)
     i = int(np.argmax(s))
     if 0 < i < len(k) - 1:
