@@ -9,8 +9,9 @@ Coupling per window (design sections 2-3): the wave side's per-cell force of ``w
 to the elements of each cell by volume (``ice_solver.binning.share_forces``) and held; eta of
 each element's cell is interpolated linearly in time from ``wave0`` to ``wave1`` and buoyancy is
 recomputed every substep inside LAMMPS (``model.BondedModel``); gravity acts on every element.
-Back to the wave side go z_t, z_b, volume, mean velocity and the window-mean acceleration
-(v(t1) - v(t0)) / (t1 - t0) per cell (``ice_solver.binning.bin_elements``).
+Back to the wave side go z_t, z_b (the spheres' extents, see ``_binned``), volume, mean
+velocity and the window-mean acceleration (v(t1) - v(t0)) / (t1 - t0) per cell
+(``ice_solver.binning.bin_elements``).
 
 Series: ``floe<i>`` per floe of the scene (up to ``MAX_FLOE_SERIES``): t (s), com (n, 3) m
 (mass-weighted centre of the floe's elements, including pieces that broke off), com_z (n,) m,
@@ -75,11 +76,17 @@ class LammpsIce(IceBackend):
     """Bonded discrete-element ice on LAMMPS (see the module docstring).
 
     ``elements``: an element set to use instead of building the scene's floes (tests);
-    ``rank`` / ``workdir``: set by the MPI follower machinery (``ice_solver.lammps.mpi``).
+    ``rank`` / ``workdir``: set by the MPI follower machinery (``ice_solver.lammps.mpi``);
+    ``extents``: "spheres" or "slabs", which element extents give the per-cell z_t, z_b
+    (``_binned``; default "spheres" for the scene's packed floes, "slabs" for a given set).
     """
 
-    def __init__(self, scene, *, elements=None, rank: int = 0, workdir: str | None = None):
+    def __init__(self, scene, *, elements=None, rank: int = 0, workdir: str | None = None,
+                 extents: str | None = None):
         super().__init__(scene)
+        if extents not in (None, "spheres", "slabs"):
+            raise ValueError(f"extents must be 'spheres' or 'slabs', got {extents!r}")
+        self.extents = extents or ("slabs" if elements is not None else "spheres")
         self.p: LammpsParams = scene.ice.params
         self._given = elements
         self.rank = rank
@@ -334,9 +341,18 @@ class LammpsIce(IceBackend):
 
     # ------------------------------------------------------------------------- output
     def _binned(self, acc) -> IceFields:
+        """Per-cell fields for the wave side. The extents z_t, z_b are those of the spheres
+        (z +- D/2), not of the buoyancy slabs (z +- h/2): the slab heights are fitted to the
+        solid's volume per unit height and some exceed D (up to 0.6 m at D = 0.5 m), so their
+        min / max per cell put the lid on average 0.11 m (up to 0.48 m) below the solid's
+        bottom (10 x 10 x 1 m block, 2.5 m cells), which lengthened the coupled heave period
+        and broke its energy budget; the spheres span the solid's box to 1e-4 m. A given
+        element set (``elements=``: independent slabs, as in the tests) keeps the slab extents
+        unless ``extents="spheres"``."""
         from ice_solver.binning import bin_elements  # noqa: PLC0415
 
-        return bin_elements(self.grid, self.x[:, 0], self.x[:, 1], self.x[:, 2], self.e.heights,
+        ext = self.e.diameters if self.extents == "spheres" else self.e.heights
+        return bin_elements(self.grid, self.x[:, 0], self.x[:, 1], self.x[:, 2], ext,
                             self.e.volumes, self.v, acc)
 
     def _append(self, group: str, t: float, **values):
