@@ -4,6 +4,7 @@ and error against wall time for the small release against linear theory.
     python benchmarks/bouncing_block.py --ice-only     # rigid and lammps without water (~1 min)
     python benchmarks/bouncing_block.py --small        # resolution scan, small release (~15 min)
     python benchmarks/bouncing_block.py --paper        # 0.2 m release, rigid and lammps (~20 min)
+    python benchmarks/bouncing_block.py --forced       # forced heave, no coupling (~3 min)
     python benchmarks/bouncing_block.py --run H5 ...   # analyse finished runs (no simulation)
 
 Every run goes through the CLI (``waveice run SCENE --set ...``) into a temporary folder (or
@@ -15,9 +16,17 @@ Error against linear theory (``--small``): the run's heave summary beside the sa
 linear theory's Cummins series sampled at the run's window times: period error
 (T_run - T_lin) / T_lin, error of the first half-cycle ratio |a_1 / a_0| (the first trough
 against the release), and of the second |a_2 / a_1| (first peak against first trough).
-The rows of ``SMALL_ROWS`` vary cells (dx), sigma layers and, for the lammps backend, the
-element size D. ``rows()`` returns the table as a list of dicts for
+The rows of ``SMALL_ROWS`` vary cells (dx), sigma layers, the coupling window and, for the
+lammps backend (``--lammps``), the element size D. ``rows()`` returns the table as a list of dicts for
 ``benchmarks/coupled_accuracy.py``.
+
+Forced heave (``--forced``): the wave solver alone, the block as a prescribed-motion object
+(``[[wave.nonhydrostatic.objects]]`` motion = "heave", amplitude 0.02 m) at linear theory's
+natural period 3.7316 s, in the small scene's sponged tank; the vertical force after the first
+period is fitted by F0 + F_s sin(omega t) + F_c cos(omega t), and with z = A sin(omega t) and
+F = F0 - C z - A33 z'' - B33 z' (C = rho g A_wp) the solver's A33 = (F_s / A + C) / omega^2 and
+B33 = -F_c / (A omega), beside linear theory's (``wave_solver.analytic.heave``). This separates
+the fluid solve's error from the coupling's.
 """
 from __future__ import annotations
 
@@ -43,6 +52,8 @@ SMALL_ROWS = [
     ("2.5 m cells, 3 layers", "configs/bouncing_block_small.toml",
      ["wave.nonhydrostatic.layers=3"]),
     ("2.5 m cells, 5 layers", "configs/bouncing_block_small.toml", []),
+    ("2.5 m cells, 5 layers, 0.1 s windows", "configs/bouncing_block_small.toml",
+     ["time.dt_max=0.1"]),
     ("1.667 m cells, 5 layers", "configs/bouncing_block_small.toml",
      ["grid.nx=60", "grid.ny=60", f"grid.dx={100 / 60!r}", f"grid.dy={100 / 60!r}"]),
 ]
@@ -163,7 +174,7 @@ def table_paper(results) -> list[str]:
         else:
             bt = (f"{b['block_loss'] / 1e3:.1f} | {b['fluid_gain'] / 1e3:.1f} | "
                   f"{b['drag'] / 1e3:.2f} | {100 * b['closure']:+.1f}% (t {b['t_a']:.2f}.."
-                  f"{b['t_b']:.2f} s)")
+                  f"{b['t_b']:.2f} s; inside {100 * b['imbalance_max']:.0f}%)")
         lines.append(
             f"| {label} | {' '.join(f'{x:.2f}' for x in h['extreme_t'][:5])} | "
             f"{' '.join(f'{x:+.3f}' for x in h['extreme_a'][:5])} | {h['period']:.3f} | "
@@ -218,16 +229,22 @@ def ice_only(workdir: Path):
 
     T = heave_period(1.0, 920.0, 1025.0, 9.81)
     print(f"ice only, released 0.05 m; solid hydrostatic period {T:.4f} s")
-    print("| backend | elements | discrete-buoyancy period s | measured period s | "
+    print("| backend | D m | elements | discrete-buoyancy period s | measured period s | "
           "error vs 1.9005 s | wall s |")
-    print("|---|---|---|---|---|---|")
-    for backend, D, dt in (("rigid", 0.5, 0.01), ("lammps", 0.5, 3.3e-4)):
-        p = workdir / f"ice_{backend}.toml"
+    print("|---|---|---|---|---|---|---|")
+    from ice_solver.lammps.params import LammpsParams
+
+    cases = [("rigid", 0.5, 0.01)]
+    for D in (0.8, 0.65, 0.5, 0.4):
+        lp = LammpsParams(diameter=D, youngs_modulus=1e8, sigma_c=1e12)
+        cases.append(("lammps", D, 0.98 * lp.dt_limit(lp.min_element_mass(920.0))))
+    for backend, D, dt in cases:
+        p = workdir / f"ice_{backend}_{D}.toml"
         p.write_text(ICE_ONLY.format(duration=8.0, ice_dt=dt, backend=backend, diameter=D))
-        out = workdir / f"ice_{backend}.h5"
+        out = workdir / f"ice_{backend}_{D}.h5"
         rc, tail = run(str(p), [], out)
         if rc != 0:
-            print(f"| {backend} | exit {rc}: {tail} |||||")
+            print(f"| {backend} | {D if backend == 'lammps' else '-'} | exit {rc}: {tail} |||||")
             continue
         with h5py.File(out) as f:
             s = bb.heave_series(f)
@@ -235,8 +252,85 @@ def ice_only(workdir: Path):
             Tm = float(np.mean(np.diff(te[0::2]))) if te.size > 2 else math.nan
             Td = float(f["ice/floes/heave_period"][0])
             n = int(f["ice"].attrs.get("elements", f["ice"].attrs.get("quadrature_points", 0)))
-            print(f"| {backend} | {n} | {Td:.4f} | {Tm:.4f} | {100 * (Tm / T - 1):+.2f}% | "
-                  f"{float(f.attrs['wall_time_total']):.0f} |")
+            print(f"| {backend} | {D if backend == 'lammps' else '-'} | {n} | {Td:.4f} | "
+                  f"{Tm:.4f} | {100 * (Tm / T - 1):+.2f}% | "
+                  f"{float(f.attrs['wall_time_total']):.0f} |", flush=True)
+
+
+FORCED = """
+[scene]
+name = "forced_heave_block"
+duration = {duration}
+[time]
+dt_max = 0.1
+[grid]
+nx = {n}
+ny = {n}
+dx = {dx!r}
+dy = {dx!r}
+depth = 5.0
+[wave]
+backend = "nonhydrostatic"
+[wave.nonhydrostatic]
+layers = {layers}
+sponge_west = 20.0
+sponge_east = 20.0
+sponge_south = 20.0
+sponge_north = 20.0
+sponge_rate = 2.0
+[[wave.nonhydrostatic.objects]]
+motion = "heave"
+x0 = 45.0
+x1 = 55.0
+y0 = 45.0
+y1 = 55.0
+draft = {draft!r}
+amplitude = {amp!r}
+period = {period!r}
+"""
+
+#: (cells per side, layers) of the forced-heave rows
+FORCED_ROWS = [(20, 3), (40, 3), (40, 5), (60, 5)]
+
+
+def forced(workdir: Path, rows=FORCED_ROWS, periods: float = 4.0):
+    """Forced heave of the block at linear theory's natural frequency: the solver's A33, B33
+    against linear theory (module docstring)."""
+    from wave_solver.analytic.heave import bouncing_block_small, equal_area_radius, \
+        heave_coefficients
+
+    lin = bouncing_block_small()
+    T, w = lin["period"], lin["omega_n"]
+    d, C, amp = lin["d"], lin["C"], 0.02
+    A_l, B_l = heave_coefficients(w, equal_area_radius(10.0, 10.0), d, 5.0)
+    print(f"forced heave, amplitude {amp} m, period {T:.4f} s (omega {w:.4f} rad/s); linear "
+          f"theory (equal-area cylinder) A33 {A_l:.0f} kg, B33 {B_l:.0f} kg/s")
+    print("| cells | dx m | layers | A33 kg | A33 error | B33 kg/s | B33 error | wall s |")
+    print("|---|---|---|---|---|---|---|---|")
+    out = []
+    for n, nz in rows:
+        dx = 100.0 / n
+        p = workdir / f"forced_{n}_{nz}.toml"
+        p.write_text(FORCED.format(duration=periods * T, n=n, dx=dx, layers=nz, draft=d,
+                                   amp=amp, period=T))
+        h5 = workdir / f"forced_{n}_{nz}.h5"
+        rc, tail = run(str(p), [], h5)
+        if rc != 0:
+            print(f"| {n} x {n} | {dx:.3g} | {nz} | exit {rc}: {tail} |||||")
+            continue
+        with h5py.File(h5) as f:
+            t = f["wave/object0/t"][:]
+            F = f["wave/object0/force"][:, 2]
+            wall = float(f.attrs["wall_time_total"])
+        m = t >= T
+        X = np.column_stack([np.ones(m.sum()), np.sin(w * t[m]), np.cos(w * t[m])])
+        c, *_ = np.linalg.lstsq(X, F[m], rcond=None)
+        A33 = (c[1] / amp + C) / w ** 2
+        B33 = -c[2] / (amp * w)
+        out.append({"cells": n, "layers": nz, "A33": A33, "B33": B33, "wall": wall})
+        print(f"| {n} x {n} | {dx:.3g} | {nz} | {A33:.0f} | {100 * (A33 / A_l - 1):+.1f}% | "
+              f"{B33:.0f} | {100 * (B33 / B_l - 1):+.1f}% | {wall:.0f} |", flush=True)
+    return out
 
 
 def main(argv=None):
@@ -245,6 +339,7 @@ def main(argv=None):
     ap.add_argument("--small", action="store_true")
     ap.add_argument("--lammps", action="store_true", help="--small: add the lammps rows")
     ap.add_argument("--paper", action="store_true")
+    ap.add_argument("--forced", action="store_true")
     ap.add_argument("--run", nargs="+", help="analyse finished runs (HDF5) instead")
     ap.add_argument("--keep", help="folder for the runs' HDF5 files (default: temporary)")
     a = ap.parse_args(argv)
@@ -258,6 +353,8 @@ def main(argv=None):
             print("\n".join(table_small(res)))
         if a.ice_only:
             ice_only(work)
+        if a.forced:
+            forced(work)
         if a.small:
             res = scan(SMALL_ROWS + (LAMMPS_ROWS if a.lammps else []), work)
             print("small release (0.05 m), against linear theory (Cummins, Yeung 1981):")

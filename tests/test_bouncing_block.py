@@ -10,8 +10,9 @@ implicit coupling at tolerance 1e-4) so that a regression shows:
   at 5.44 s, |a_2 / a_1| = 0.77; energy budget of the first bounce closes to +4.3 %;
 - 0.2 m release, walls, rigid: first trough at 2.66 s, |a_1 / a_0| = 0.79;
 - lammps (D = 0.5 m) against rigid, same grid, 0.2 m release, 1.6 s: largest difference of
-  the displacement 4.5 mm (2.3 % of the release; the elements' discrete buoyancy gives a 1 %
-  longer hydrostatic period).
+  the displacement 1.5 mm (0.7 % of the release; the elements' discrete buoyancy gives a 1 %
+  longer hydrostatic period). With the lid at the buoyancy slabs' extents instead of the
+  spheres' (before the fix in ``LammpsIce._binned``) it was 4.5 mm.
 """
 from __future__ import annotations
 
@@ -117,7 +118,7 @@ def test_large_release_rigid_first_trough(rigid):
 def test_lammps_agrees_with_rigid(lammps, rigid):
     """The bonded-element block follows the rigid one: the lammps series carries com_z, its
     release is the elements' (floes/equilibrium_z a few mm below the solid's), and the
-    displacements differ by less than 5 % of the release over the first 1.6 s."""
+    displacements differ by less than 2 % of the release over the first 1.6 s."""
     with h5py.File(lammps) as f:
         assert "ice/floe0/com_z" in f and "ice/floe0/velocity" in f
         lm = bb.heave_series(f)
@@ -127,7 +128,7 @@ def test_lammps_agrees_with_rigid(lammps, rigid):
     assert lm["z_eq"] == pytest.approx(Z_EQ, abs=0.005)
     assert lm["release"] == pytest.approx(0.2, abs=0.005)
     ar = np.interp(lm["t"], rg["t"], rg["a"])
-    assert np.abs(lm["a"] - ar).max() < 0.05 * 0.2
+    assert np.abs(lm["a"] - ar).max() < 0.02 * 0.2
 
 
 def test_report_draws_the_scene_figures(small, tmp_path):

@@ -39,7 +39,8 @@ trough, refined as above; the nearest window end is used for the energies).
 The buoyancy is internal to block + fluid (its work on the block is the fluid potential energy
 of the displaced water), so with walls (no sponge) the budget closes when the block's loss
 -dE_b equals dE_f + W. Reported: the three terms (J) and the closure error
-(-dE_b - dE_f - W) / (-dE_b). Energy the numerics lose (or gain) shows up there.
+(-dE_b - dE_f - W) / (-dE_b) at t_b, and the largest imbalance inside the interval
+(``imbalance_max``, same normalisation). Energy the numerics lose (or gain) shows up there.
 """
 from __future__ import annotations
 
@@ -171,7 +172,8 @@ def linear_reference(release: float, duration: float, sample_t=None, side: float
 # ----------------------------------------------------------------------------------- energy
 def energy_budget(h5, floe: int = 0) -> dict:
     """Energy budget of the first bounce (module docstring): t_a, t_b (s), block_loss
-    -dE_b, fluid_gain dE_f, drag W (J), closure (-dE_b - dE_f - W) / (-dE_b), and the series
+    -dE_b, fluid_gain dE_f, drag W (J), closure (-dE_b - dE_f - W) / (-dE_b), imbalance_max
+    (the largest |-dE_b - dE_f - W| at a window end inside the interval, over -dE_b), the series
     (t, E_b, E_f, W relative to t_a) for the figure. Raises KeyError without /wave/totals and
     ValueError when the run has no upward return."""
     s = heave_series(h5, floe)
@@ -196,7 +198,10 @@ def energy_budget(h5, floe: int = 0) -> dict:
     loss = Eb[ia] - Eb[ib]
     gain = Ef_i[ib] - Ef_i[ia]
     drag = W_i[ib] - W_i[ia]
+    seg = slice(ia, ib + 1)
+    res = (Eb[ia] - Eb[seg]) - (Ef_i[seg] - Ef_i[ia]) - (W_i[seg] - W_i[ia])
     return {"t_a": float(t[ia]), "t_b": float(t[ib]), "t_b_refined": float(tb),
+            "imbalance_max": float(np.max(np.abs(res)) / loss) if loss != 0 else math.nan,
             "block_loss": float(loss), "fluid_gain": float(gain), "drag": float(drag),
             "closure": float((loss - gain - drag) / loss) if loss != 0 else math.nan,
             "has_drag_work": "drag_work" in w,
@@ -255,7 +260,7 @@ def figures(h5, outdir) -> list[Path]:
         if eb is not None:
             fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4),
                                          gridspec_kw={"width_ratios": [2, 1]})
-            m = eb["t"] <= eb["t_b"] + 1e-9
+            m = (eb["t"] >= eb["t_a"] - 1e-9) & (eb["t"] <= eb["t_b"] + 1e-9)
             tt = eb["t"][m]
             a1.plot(tt, -eb["E_b"][m] / 1e3, label="block energy lost -dE_b")
             a1.plot(tt, eb["E_f"][m] / 1e3, label="fluid energy gained dE_f")
@@ -271,7 +276,8 @@ def figures(h5, outdir) -> list[Path]:
             a2.bar(["block lost", "fluid gained", "drag"], np.array(vals) / 1e3,
                    color=["C0", "C1", "C2"])
             a2.set_ylabel("kJ")
-            a2.set_title(f"closure {100 * eb['closure']:+.1f} %"
+            a2.set_title(f"closure {100 * eb['closure']:+.1f} % (largest imbalance inside "
+                         f"{100 * eb['imbalance_max']:.1f} %)"
                          + ("" if eb["has_drag_work"] else " (no drag_work recorded)"),
                          fontsize=9)
             fig.tight_layout()
