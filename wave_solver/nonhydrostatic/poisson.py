@@ -581,16 +581,26 @@ def bicgstab_line(x, b, tol, maxiter, nlev, n, a_ptr, a_po, a_ind, a_dat, a_no, 
 
 @njit(cache=True)
 def mr_guess(ptr, ind, dat, n, V, b, x):
-    """x = V^T c minimising |b - A V^T c| (rows of V: previous solutions): modified
-    Gram-Schmidt (twice) on the columns A v_k, dropping those that are (numerically) in the
-    span of the earlier ones. Returns the residual norm of x."""
+    """x = V^T c minimising |b - A V^T c| (rows of V: previous solutions): the products A v_k
+    in one pass over the matrix, then modified Gram-Schmidt (twice) on them, dropping those
+    that are (numerically) in the span of the earlier ones. Returns the residual norm of x."""
     m = V.shape[0]
     Q = np.zeros((m, n))
+    acc = np.zeros(m)
+    for i in range(n):
+        for k in range(m):
+            acc[k] = 0.0
+        for q in range(ptr[i], ptr[i + 1]):
+            a = dat[q]
+            j = ind[q]
+            for k in range(m):
+                acc[k] += a * V[k, j]
+        for k in range(m):
+            Q[k, i] = acc[k]
     R = np.zeros((m, m))
     keep = np.zeros(m, dtype=np.bool_)
     for k in range(m):
         q = Q[k]
-        kernels._spmv(ptr, 0, ind, dat, 0, n, V[k], 0, q, 0, False)
         nrm0 = math.sqrt(_dot(q, q))
         if nrm0 == 0.0:
             continue
