@@ -280,7 +280,11 @@ def analyse(path: str | Path) -> dict:
     with h5py.File(path, "r") as floe, h5py.File(open_twin(path), "r") as open_:
         sc = scene_of(floe)
         out = {"scene": sc["scene"]["name"]}
-        out["response"] = heave_response(floe, open_)
+        out["response"] = r = heave_response(floe, open_)
+        t0, t1 = r["interval"]
+        T = r["period"]
+        out["per_period"] = [(a, heave_response(floe, open_, (a, a + T)))
+                             for a in np.arange(t0, t1 - T + 1e-9, T)]
         out["theory"] = lin = linear_theory(sc)
         t_fig = figure_times(floe)[1]
         ts, x, y, d = perturbation(floe, open_, t_fig)
@@ -327,6 +331,10 @@ def table(res: dict) -> str:
              f"| perturbation max / rms (m) | {pt['max_abs']:.4f} / {pt['rms']:.4f} | | | |",
              "", f"kh = {th['kh']:.3f}, ka = {th['ka']:.3f} (a = equal-area radius), "
              f"A33 / M = {th['A33_over_M']:.2f}, hydrostatic omega_n = {th['omega_n']:.3f} rad/s"]
+    if len(res.get("per_period", [])) > 1:
+        lines.append("per period: " + "; ".join(
+            f"{a:g}-{a + q['period']:g} s: ratio {q['ratio']:.3f}, lag {q['lag_s']:+.3f} s"
+            for a, q in res["per_period"]))
     if "iterations" in res:
         m, mx, n = res["iterations"]
         lines.append(f"coupling: {n} windows, {m:.2f} iterations per window (max {mx})")
