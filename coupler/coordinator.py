@@ -7,9 +7,13 @@ Coupling loop (paper section 2c). Each window [t0, t1] is the wave side's step:
 * explicit (staggered): the wave advances t0 -> t1 with the ice fields of t0, then the ice
   advances t0 -> t1 in ``nsub`` substeps with the fresh wave fields of t1 (eta interpolated in
   time between t0 and t1, forces held).
-* implicit: both components save their state; the window is repeated (restore) with the ice
-  fields relaxed by Aitken's dynamic under-relaxation (Kuettler & Wall 2008, eq. 44) until the
-  relative interface residual ||x_out - x_in|| / ||x_out|| is under ``coupling.tolerance``.
+* implicit: both components save their state; the window is repeated (restore) until the
+  interface residual is under ``coupling.tolerance`` (``implicit_window``): the unknown is the
+  wave fields handed to the ice (``coupling.interface = "force"``) or the ice fields handed to
+  the wave, each quantity scaled (``InterfaceScales``), the next guess from IQN-ILS
+  (Degroote et al. 2009, ``IQNILS``), Aitken relaxation (Kuettler & Wall 2008, eq. 44) or
+  constant relaxation (``coupling.accelerator``). See docs/architecture.md, "Implicit
+  coupling".
 
 The coordinator relays every field (hub), so it can record every exchange (coupler.record).
 """
