@@ -237,3 +237,59 @@ def test_coordinator_writes_iterations_and_residuals(tmp_path):
     assert it.min() >= 2 and np.all(res <= 1e-6)
     q, _ = heave_run("iqn-ils", "scene.duration=0.3")
     assert it.tolist() == q.iterations
+
+
+def test_window_driver_on_the_ice_fields():
+    """interface "ice": a linear map of the ice fields on 2 cells (18 unknowns, spectral radius
+    1.2) started 1 % off its fixed point (volumes and thicknesses stay positive): the driver
+    passes wave, then ice, and IQN-ILS reaches the fixed point within 18 + 2 passes."""
+    from coupler.coordinator import ICE_LAYOUT, ice_from_matrix
+
+    n_cells, width = 2, 9
+    n = n_cells * width
+    A, _, _ = linear_problem(n, 1.2, seed=5)
+    xs = np.tile([0.1, -0.9, 5.0, 0.0, 0.0, 0.05, 0.0, 0.0, -0.3], n_cells)
+    b = xs - A @ xs
+    cells = np.array([4, 5], dtype=np.int64)
+    seen = {}
+
+    def wave_step(ice):
+        seen["x"] = interface_matrix(ice, cells, ICE_LAYOUT).ravel()
+        return WaveFields(cells=cells.copy(), eta=np.zeros(2), force=np.zeros((2, 3))), {}
+
+    def ice_step(w0, w1):
+        return ice_from_matrix((A @ seen["x"] + b).reshape(n_cells, width), cells), {}
+
+    x0 = xs * (1 + 0.01 * np.random.default_rng(6).normal(size=n))
+    ice0 = ice_from_matrix(x0.reshape(n_cells, width), cells)
+    c = CouplingParams(scheme="implicit", tolerance=1e-10, max_iterations=40,
+                       accelerator="iqn-ils", interface="ice", reuse=0, filter=1e-10)
+    scales = InterfaceScales(ICE_LAYOUT, [1.0, 1.0, 1.0, 1.0, 1.0])
+    _, ice, _, _, it, res = implicit_window(c, make_accelerator(c), scales, ice0, None,
+                                            wave_step, ice_step, lambda: None, 0.0)
+    assert it <= n + 2 and res <= 1e-10
+    np.testing.assert_allclose(interface_matrix(ice, cells, ICE_LAYOUT).ravel(), xs,
+                               atol=1e-8)
+
+
+def test_an_update_without_ice_in_a_cell_sends_open_water_there():
+    """A guess row with volume <= 0 or z_t <= z_b (an extrapolating update can make one) is
+    left out of the IceFields sent to the wave side."""
+    from coupler.coordinator import ice_from_matrix
+
+    a = np.array([[0.1, -0.9, 5.0] + [0.0] * 6,      # ice
+                  [0.1, -0.9, -1e-3] + [0.0] * 6,    # negative volume
+                  [-0.5, -0.4, 2.0] + [0.0] * 6])    # z_t below z_b
+    f = ice_from_matrix(a, np.array([1, 2, 3], dtype=np.int64))
+    assert f.cells.tolist() == [1]
+    assert f.volume.tolist() == [5.0]
+
+
+def test_unknown_accelerator_is_refused_naming_the_key():
+    from coupler.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"coupling\.accelerator"):
+        scene_from_text(HEAVE_2D.format(scheme="implicit"), "<heave_2d>",
+                        ['coupling.accelerator="newton"'])
+    with pytest.raises(ConfigError, match=r"coupling\.filter"):
+        scene_from_text(HEAVE_2D.format(scheme="implicit"), "<heave_2d>", ["coupling.filter=1.5"])
