@@ -114,6 +114,7 @@ class NonhydrostaticWaves(WaveBackend):
         self._rows: list[dict] = []
         self._snaps: list[dict] = []  # snapshot rows (only windows ending on a snapshot time)
         self._saved = None
+        self._sent: dict = {}  # window end time (s) -> WaveFields sent then (see _fields)
         self._snap_next = None  # time (s) of the next snapshot; None: no snapshots
 
     # ---- set-up --------------------------------------------------------------------------
@@ -205,10 +206,17 @@ class NonhydrostaticWaves(WaveBackend):
         if want is None:
             return None
         cells = np.asarray(want, dtype=np.int64)
-        return self._fields(cells, ice)
+        fields = self._fields(cells, ice, t0, t1)
+        # what the ice side receives as wave1 now is its wave0 in the next window; kept by
+        # the window's end time, so that a repeated (restored) window finds the same entry
+        prev = self._sent.get(round(t0, 9))
+        self._sent = {round(t1, 9): fields}
+        if prev is not None:
+            self._sent[round(t0, 9)] = prev
+        return fields
 
-    def _fields(self, cells, ice):
-        """eta and the fluid force of the cells asked for.
+    def _fields(self, cells, ice, t0, t1):
+        """eta and the fluid force of the cells asked for in the window [t0, t1] (s).
 
         The lid pressure is its mean over the window (``Model.lid_impulse``), so that the
         impulsive pressure of a change of the lid's velocity at the window start (the
@@ -219,6 +227,16 @@ class NonhydrostaticWaves(WaveBackend):
         pressure force minus that (the non-hydrostatic part of the lid pressure), the
         horizontal pressure on the floe sides and the drag (``objects.cell_forces``). In open
         cells eta is the free surface and the force 0.
+
+        The ice side holds the force over the next window and applies the buoyancy below an
+        eta it interpolates linearly from the last window's eta (e0) to this one's (e1), at
+        its own moving position, so over the window it adds on average
+        rho g ((e0 + e1) / 2 - mean z_b) dx dy. That mean, not rho g (e1 - z_b1) dx dy, is
+        what is subtracted from the window-mean lid force: with the end value the force kept
+        rho g A (z_b1 - mean z_b) = rho g A w dt / 2, a force along the velocity, i.e. a
+        negative heave damping rho g A dt / 2 that grew with the window (found on the
+        bouncing block, benchmarks/README_bouncing.md). The lid moves linearly in a window
+        (``objects.IceLid``), so mean z_b = z_b1 - w (t1 - t0) / 2.
         """
         m = self.model
         g = m.grid
@@ -233,7 +251,16 @@ class NonhydrostaticWaves(WaveBackend):
             if ice is not None and ice.cells.size:
                 zt[ice.cells] = ice.z_t
             e = np.clip(head, zb, zt)
-            buoy = m.rho * m.g * (e - zb) * g.dx * g.dy
+            e0 = e.copy()
+            prev = self._sent.get(round(t0, 9))
+            if prev is not None and prev.cells.size:
+                # the ice side's wave0: cells it lacked take e1 there too
+                pos = np.minimum(np.searchsorted(prev.cells, np.arange(e.size)),
+                                 prev.cells.size - 1)
+                hit = prev.cells[pos] == np.arange(e.size)
+                e0 = np.where(hit, np.asarray(prev.eta)[pos], e)
+            zb_mean = zb - 0.5 * m.lid_w.ravel() * (t1 - t0)
+            buoy = m.rho * m.g * (0.5 * (e0 + e) - zb_mean) * g.dx * g.dy
             F[:, 2] -= np.where(cov, buoy, 0.0)
             eta_all = np.where(cov, e, eta_all)
             force = F[cells]
