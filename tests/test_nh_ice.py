@@ -146,15 +146,19 @@ def test_ice_fields_floating_at_rest_put_all_the_force_into_buoyancy():
     assert not b.model.lid_mask.any()
 
 
-def test_slow_forced_heave_gives_the_quasi_static_force():
+@pytest.mark.parametrize("rhie_chow", [False, True])
+def test_slow_forced_heave_gives_the_quasi_static_force(rhie_chow):
     """Heave of 2 cm at T = 20 s (omega^2 B / g = 0.01): the lid force follows the
     hydrostatic rho g (d - s) B dy to within 1 % of the draft force after the first second
-    (window means of the lid pressure), and the lid's vertical
-    velocity is carried into the water: the mean w of the top layer within 5 % of ds/dt over
-    the columns inside the edges (the edge columns lag: their top follows the lid through the
-    mass fluxes, see Model.set_lid)."""
+    (window means of the lid pressure), and the lid's vertical velocity is carried into the
+    water: the squeeze flow under a long block has w = ds/dt (z + h) / (h - d), so the mean w
+    of the top layer over the columns inside the edges is sigma_c ds/dt (sigma_c of the top
+    layer's centre) to within 2 % with the projection's face fluxes at the lid edges
+    (``lid_rhie_chow``); without them the odd-even mode under the lid leaves it 7 % high
+    (bound 10 %)."""
     obj = FIXED.replace('"fixed"', '"heave"') + "amplitude = 0.02\nperiod = 20.0\n"
     b = flume(obj, extra="sponge_west = 1.5\nsponge_east = 1.5\nsponge_rate = 2.0")
+    b.model.lid_rhie_chow = rhie_chow
     t = 0.0
     while t < 6.0 - 1e-12:
         b.advance(t, t + 0.1, None, None)
@@ -170,7 +174,9 @@ def test_slow_forced_heave_gives_the_quasi_static_force():
     u, v, w = m.velocities()
     cov = np.flatnonzero(m.lid_mask[0])[1:-1]
     wdot = 0.02 * 2 * math.pi / 20 * math.cos(2 * math.pi * m.t / 20)
-    assert abs(w[-1, 0, cov].mean() - wdot) < 0.05 * abs(wdot)
+    expect_w = m.grid.sigc[-1] * wdot
+    tol = 0.02 if rhie_chow else 0.10
+    assert abs(w[-1, 0, cov].mean() - expect_w) < tol * abs(expect_w)
 
 
 def test_bad_object_is_named():
@@ -230,3 +236,38 @@ def test_drag_work_is_the_integral_of_stress_times_relative_velocity():
     assert m.drag_work < 0.5 * w_end
     b._record()
     assert b.series()["totals"]["drag_work"][-1] == m.drag_work
+
+
+def sloshing_basin(rhie_chow=True):
+    """A 6 m closed basin (60 cells, 5 layers) sloshing in its first mode (a = 1 cm) with a
+    fixed 1 m block of draft 0.3 m at x = 1 .. 2 m, where the sloshing flow is strongest."""
+    obj = FIXED.replace("x0 = 2.5", "x0 = 1.0").replace("x1 = 3.5", "x1 = 2.0")
+    b = flume(obj, extra='initial = "standing"\ninitial_amplitude = 0.01\n'
+              'initial_wavelength = 6.0', layers=5)
+    b.model.lid_rhie_chow = rhie_chow
+    return b
+
+
+def test_lid_edges_keep_the_sloshing_energy_and_the_columns_on_the_lid():
+    """Sloshing past a fixed block in a closed basin, with the projection's face fluxes at
+    the lid edges (``Model.lid_rhie_chow``): the wave energy (kinetic + potential,
+    its mean over 2.4 s, about one period) changes from the first to the fifth period by less
+    than 3 % of the initial rho g a^2 / 4 per unit area (measured -0.5 %; without the
+    projection's face fluxes at the lid edges, ``lid_rhie_chow = False``, -18 %, lost at the
+    edges through the relaxation of the edge columns onto the lid), and the covered columns
+    stay on the lid (D = z_b + h to 1e-12 m; a 2.5e-4 m gap without)."""
+    from wave_solver.nonhydrostatic import diagnostics
+    b = sloshing_basin()
+    m = b.model
+    g = m.grid
+    E, gap = [], 0.0
+    for t in np.arange(0.1, 12.01, 0.1):
+        m.advance_to(t)
+        tot = diagnostics.totals(m)
+        E.append(tot["kinetic"] + tot["potential"])
+        cov = m.lid_mask != 0
+        gap = max(gap, float(np.abs((m.lid_zb + m.h[g.interior] - m.D[g.interior])[cov]).max()))
+    e_wave = 0.25 * RHO * G * 0.01 ** 2 * g.nx * g.dx * g.dy
+    change = (np.mean(E[-24:]) - np.mean(E[:24])) / e_wave
+    assert abs(change) < 0.03, change
+    assert gap < 1e-12

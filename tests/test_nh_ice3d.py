@@ -92,7 +92,7 @@ def test_slow_forced_heave_of_a_square_object():
     """Heave of 1 cm at T = 20 s: the vertical force follows the hydrostatic
     rho g (d - s) A to within 1 % of the draft force after the first second."""
     b = basin(SQUARE.format(motion="heave", extra="amplitude = 0.01\nperiod = 20.0"),
-              extra=SPONGES)
+              extra=SPONGES, solver="amg")
     run(b, 3.0, window=0.1)
     s = b.series()["object0"]
     late = s["t"] > 1.0

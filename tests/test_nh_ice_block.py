@@ -1,11 +1,13 @@
 """Fixed surface-piercing block in a 2-D flume (issue 5): K_r and K_t of the smoke scene
 against Mei & Black (1969), and their approach to it with resolution.
 
-Measured (benchmarks/README_coupled.md): kB = 1.257, d / h = 0.3, analytic K_r = 0.8105,
-K_t = 0.5858; 20 cells per wavelength and 5 layers give K_r = 0.639, K_t = 0.534 (-21 %,
--9 %); 40 cells give K_r = 0.732, K_t = 0.598 (-10 %, +2 %). The 2 % target of the issue is
-NOT met for K_r (energy is still lost at the sharp lid edge); these bounds hold the present
-accuracy and its direction of convergence so that a regression shows.
+Measured (benchmarks/README_coupled.md), K_r and K_t at the block faces with the decay of the
+numerical waves fitted (``scatter.py``): kB = 1.257, d / h = 0.3, analytic K_r = 0.8105,
+K_t = 0.5858; 20 cells per wavelength and 5 layers give K_r = 0.725, K_t = 0.612 (-10.5 %,
++4.4 %, Kr^2 + Kt^2 = 0.90); the measurement without the decay (amplitudes where the records
+are) gave K_r = 0.648, K_t = 0.543 (-20 %, -7 %) for the same run. The 2 % target of the
+issue is NOT met (the sigma step at the floe side makes the block act about one cell
+narrower, and some energy is lost at the edges); these bounds hold the present accuracy.
 """
 from pathlib import Path
 
@@ -18,14 +20,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_smoke_scene_reflects_and_transmits_near_the_linear_solution():
     """Smoke size (20 cells per L, 5 layers, 14 periods): the block reflects and transmits
-    partially, K_r within 25 % and K_t within 15 % of the analytic values, no energy
-    created."""
+    partially, K_r within 13 % and K_t within 7 % of the analytic values (the measurement
+    without the waves' decay fails the K_r bound: -20 %), 0.85 < Kr^2 + Kt^2 < 1."""
     r = run_fixed_block(ROOT / "configs" / "fixed_block_2d_smoke.toml")
     assert r["Kr_analytic"] == pytest.approx(0.8105, abs=5e-4)
-    assert abs(r["Kr"] / r["Kr_analytic"] - 1) < 0.25
-    assert abs(r["Kt"] / r["Kt_analytic"] - 1) < 0.15
-    assert 0.6 < r["energy"] < 1.0
-    assert r["a_incident"] == pytest.approx(0.005, rel=0.1)  # the source makes H / 2
+    assert abs(r["Kr"] / r["Kr_analytic"] - 1) < 0.13
+    assert abs(r["Kt"] / r["Kt_analytic"] - 1) < 0.07
+    assert 0.85 < r["energy"] < 1.0
+    assert 0.0 < r["alpha"] < 0.05  # 1/m: the waves decay, slowly
+    assert r["a_incident_record"] == pytest.approx(0.005, rel=0.1)  # the source makes H / 2
 
 
 def test_reflection_error_falls_with_resolution():

@@ -115,6 +115,10 @@ class Model:
         self.lid_conservative = True
         self.lid_central = True
         self.lid_central_halo = 0
+        self.lid_rhie_chow = False  # the projection's face fluxes at covered columns, set_lid
+        self.lid_reconstruct = True
+        self._qf = {}  # per state ("q0", "b1", "b2"): those face fluxes, see _impose_face_fluxes
+        self._flag_cache = {}
         self.lid_relax = 3.0
         self.drag_stress = np.zeros((ny, nx, 2))
         self.drag_work = 0.0  # J, see _drag
@@ -165,7 +169,8 @@ class Model:
                 "steps": self.steps, "lid_mask": self.lid_mask.copy(),
                 "lid_head": self.lid_head.copy(), "lid_zb": self.lid_zb.copy(),
                 "P_lid": None if self.P_lid is None else self.P_lid.copy(),
-                "drag_work": self.drag_work}
+                "drag_work": self.drag_work,
+                "face_fluxes": copy.deepcopy(self._qf.get("q0"))}
 
     def restore(self, s: dict):
         for k in ("D", "U", "V", "W", "P", "lid_mask", "lid_head", "lid_zb"):
@@ -176,6 +181,8 @@ class Model:
             self.P_lid = np.zeros(self.lid_solver.n)
         self.p_dt, self.t, self.dt_last, self.steps = s["p_dt"], s["t"], s["dt_last"], s["steps"]
         self.drag_work = float(s.get("drag_work", 0.0))
+        self._qf = {} if s.get("face_fluxes") is None else {"q0": copy.deepcopy(
+            s["face_fluxes"])}
         self._set_hmod()
 
     # ---- the ice lid -------------------------------------------------------------------------
@@ -206,6 +213,20 @@ class Model:
         column the fluxes are central (``lid_central``; no HLL diffusion across the lid edge,
         where the sigma layers step by the draft in one cell: that diffusion cost ~20 % of
         the wave energy at a fixed block).
+
+        ``lid_rhie_chow`` (off by default): on the faces touching a covered column the
+        explicit mass flux is replaced (shifted uniformly over the layers) by the
+        projection's own face flux of the state being advanced (compact pressure gradient,
+        ``kernels_lid.face_flux_lid``; carried through the Runge-Kutta combinations), so that
+        the depth update and the lid's continuity rows agree: D = z_b + h to round-off, no
+        relaxation needed; and (``lid_reconstruct``) the column flux of each covered column
+        is set to the mean of its two faces' fluxes, which removes the odd-even velocity
+        mode under the rigid lid that the collocated correction does not see (without it
+        that mode grows). Measured (benchmarks/README_coupled.md): a sloshing basin with a
+        block keeps its wave energy to 0.5 % over 5 periods (18 % lost without), the squeeze
+        flow under a heaving block gets w = ds/dt (z + h) / (h - d) (+7 % without), but the
+        fixed block's K_r, K_t do not improve (normalised RMS error over the kB scan 8.9 %
+        against 6.3 % without): what is left there is the sigma step at the floe side.
         ``drag_roughness``: K_s (m) of the
         log-law drag on the floe bottom (eq 6, eqs 7-9); None: no drag.
         """
@@ -242,6 +263,8 @@ class Model:
         mask = np.asarray(mask, dtype=np.int8)
         eta = self.D[g.interior] - self.h[g.interior]
         new = (mask != 0) & (self.lid_mask == 0)
+        if np.any((mask != 0) != (self.lid_mask != 0)):
+            self._qf.clear()  # the face fluxes belong to the old footprint
         self.lid_head[...] = np.where(mask != 0, -zb, 0.0)
         self.lid_mask[...] = mask
         self.lid_zb[...] = zb
@@ -359,6 +382,8 @@ class Model:
                              self.codes[2], self.codes[3], self.GD, self.GU, self.GV, self.GW)
             if lid and self.lid_central:
                 self._central_at_lid_edges(D, hf, U, V, W, axis=1)
+        if lid and self.lid_rhie_chow:
+            self._impose_face_fluxes(D)
         src = None if self.wavemaker is None else self.wavemaker.source(t)
         kernels.update(D, hf, U, V, W, self.FD, self.FU, self.FV, self.FW, self.GD,
                        self.GU, self.GV, self.GW, g.has_y, g.dsig,
@@ -412,6 +437,113 @@ class Model:
             edge[:, 0] = edge[:, n] = near[:, 0] | near[:, -1]
         return edge if axis == 0 else edge.T
 
+    def _state_key(self, D):
+        if D is self.D:
+            return "q0"
+        return "b1" if D is self._bufs[0][0] else "b2"
+
+    def _flagged(self, axis):
+        """(row, face) pairs (n, 2) of the faces touching a covered column along ``axis``
+        (cached for the present footprint)."""
+        key = (axis, self.lid_mask.tobytes())
+        hit = self._flag_cache.get(axis)
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        halo, self.lid_central_halo = self.lid_central_halo, 0
+        edge = self._lid_edge_faces(axis)
+        self.lid_central_halo = halo
+        e = edge if axis == 0 else edge.T
+        out = np.ascontiguousarray(np.argwhere(e).astype(np.int64))
+        self._flag_cache[axis] = (key, out)
+        return out
+
+    def _impose_face_fluxes(self, D):
+        """On the faces touching a covered column, shift the layer mass fluxes (FD, GD) so
+        that their column sum is the projection's face flux of the state ``D`` belongs to
+        (``_store_face_fluxes``); where that state has none (the first stage after the lid
+        appeared), keep the explicit flux and record it as the state's."""
+        g = self.grid
+        key = self._state_key(D)
+        rec = self._qf.get(key)
+        if rec is None:
+            rec = self._qf[key] = [np.zeros((g.ny, g.nx + 1)), np.zeros((g.ny + 1, g.nx)),
+                                   np.zeros((g.ny, g.nx + 1), bool),
+                                   np.zeros((g.ny + 1, g.nx), bool)]
+        for axis in ((0, 1) if g.has_y else (0,)):
+            F = self.FD if axis == 0 else self.GD
+            Q, valid = rec[axis], rec[2 + axis]
+            fl = self._flagged(axis)
+            if not fl.size:
+                continue
+            r, f = fl[:, 0], fl[:, 1]
+            sl = (slice(None), r, f) if axis == 0 else (slice(None), f, r)
+            ix = (r, f) if axis == 0 else (f, r)
+            col = np.tensordot(g.dsig, F[sl], axes=(0, 0))
+            ok = valid[ix]
+            F[sl] = F[sl] + np.where(ok, Q[ix] - col, 0.0)[None]
+            Qn = Q[ix]
+            Qn[~ok] = col[~ok]
+            Q[ix] = Qn
+            valid[ix] = True
+
+    def _store_face_fluxes(self, Dn, Un, Vn, P):
+        """The projection's column fluxes through the faces touching a covered column
+        (``kernels_lid.face_flux_lid``, predictor Un, Vn and the solved P), kept for the
+        state Dn belongs to."""
+        g = self.grid
+        rec = [np.zeros((g.ny, g.nx + 1)), np.zeros((g.ny + 1, g.nx)),
+               np.zeros((g.ny, g.nx + 1), bool), np.zeros((g.ny + 1, g.nx), bool)]
+        for axis in ((0, 1) if g.has_y else (0,)):
+            fl = self._flagged(axis)
+            if not fl.size:
+                continue
+            r, f = fl[:, 0], fl[:, 1]
+            ix = (r, f) if axis == 0 else (f, r)
+            Q = np.zeros(len(r))
+            kernels_lid.face_flux_lid(Dn, self.h, Un if axis == 0 else Vn, P, fl,
+                                      self.lid_mask, g.sigf, g.sigc, g.dsig, g.dsd, NG, g.nx,
+                                      g.ny, g.dx if axis == 0 else g.dy, axis,
+                                      self.imap_x if axis == 0 else self.imap_y, Q)
+            rec[axis][ix] = Q
+            rec[2 + axis][ix] = True
+        self._qf[self._state_key(Dn)] = rec
+
+    def _reconstruct_covered(self, Dn, Un, Vn):
+        """In covered columns, set the column flux sum_k dsig_k D u_k to the mean of the
+        projection's fluxes through the column's two faces (``_store_face_fluxes``), by a
+        shift uniform over the layers: the collocated correction leaves the odd-even mode of
+        the velocity under a rigid lid unconstrained (the face average of the cell values
+        does not see it); the face fluxes do."""
+        g = self.grid
+        rec = self._qf.get(self._state_key(Dn))
+        if rec is None:
+            return
+        cov = self.lid_mask != 0
+        for axis in ((0, 1) if g.has_y else (0,)):
+            Q, valid = rec[axis], rec[2 + axis]
+            if axis == 0:
+                ok = cov & valid[:, :-1] & valid[:, 1:]
+                tgt = 0.5 * (Q[:, :-1] + Q[:, 1:])
+                A = Un
+            else:
+                ok = cov & valid[:-1, :] & valid[1:, :]
+                tgt = 0.5 * (Q[:-1, :] + Q[1:, :])
+                A = Vn
+            sl = (slice(None),) + g.interior
+            col = np.tensordot(g.dsig, A[sl], axes=(0, 0))
+            A[sl] += np.where(ok, tgt - col, 0.0)[None]
+
+    def _combine_face_fluxes(self, out, terms):
+        """_qf[out] = sum w _qf[key] over (w, key) in terms (the Runge-Kutta combination of
+        the states), valid where all are."""
+        recs = [self._qf.get(k) for _, k in terms]
+        if any(r is None for r in recs):
+            self._qf.pop(out, None)
+            return
+        new = [sum(w * r[a] for (w, _), r in zip(terms, recs)) for a in (0, 1)]
+        new += [np.logical_and.reduce([r[a] for r in recs]) for a in (2, 3)]
+        self._qf[out] = new
+
     def _central_at_lid_edges(self, D, hf, U, V, W, axis: int = 0):
         """Faces with a covered column on either side (``_lid_edge_faces``): central fluxes of
         the first-order face states instead of MUSCL-HLL (no numerical diffusion across the
@@ -464,8 +596,12 @@ class Model:
                                          s.rhs)
         guess = self.P_lid * (dt / self.p_dt)
         P = s.solve(guess, t + dt)
+        if self.lid_rhie_chow:
+            self._store_face_fluxes(Dn, Un, Vn, P)
         kernels_lid.correct_lid(Dn, self.h, P, g.sigc, g.dsig, NG, g.nx, g.ny, g.dx, g.dy,
                                 g.has_y, self.imap_x, self.imap_y, Un, Vn, Wn, self.matched)
+        if self.lid_rhie_chow and self.lid_reconstruct:
+            self._reconstruct_covered(Dn, Un, Vn)
         Pl = P.reshape(g.ny, g.nx, g.nz + 1)
         # impulse of the lid's pressure p' over the step: rho P_top = integral of p' dt for
         # this stage, weighted as the Runge-Kutta scheme weighs the stages' velocity updates
@@ -484,21 +620,28 @@ class Model:
         b1, b2 = self._bufs
         t = self.t
         self._stage_w = 0.5 if self.order == 2 else 1.0 / 6.0
+        rc = self.lid_rhie_chow and self.lid_source is not None
         self._stage(q0, b1, t, dt)
         if self.order == 2:
             self._stage(b1, b2, t + dt, dt)
             for a, c in zip(q0, b2):
                 a += c
                 a *= 0.5
+            if rc:
+                self._combine_face_fluxes("q0", [(0.5, "q0"), (0.5, "b2")])
         else:
             self._stage(b1, b2, t + dt, dt)
             for a, c, d in zip(b1, q0, b2):
                 np.add(0.75 * c, 0.25 * d, out=a)
+            if rc:
+                self._combine_face_fluxes("b1", [(0.75, "q0"), (0.25, "b2")])
             self._stage_w = 2.0 / 3.0
             self._stage(b1, b2, t + 0.5 * dt, dt)
             for a, c in zip(q0, b2):
                 a *= 1.0 / 3.0
                 a += (2.0 / 3.0) * c
+            if rc:
+                self._combine_face_fluxes("q0", [(1.0 / 3.0, "q0"), (2.0 / 3.0, "b2")])
         self.t = t + dt
         self.steps += 1
         self.dt_last = dt

@@ -8,9 +8,20 @@ record from 0.75 L behind the block over 1.5 L, then 0.5 L and the east sponge o
 records are the surface elevation of every cell in them, sampled 40 times a period over the
 last ``analyse`` periods; their complex amplitudes A(x) = (2/n) sum eta e^{i omega t} are
 fitted by least squares (the multi-gauge separation of Goda & Suzuki 1976 / Mansard & Funke
-1980, here with all the cells as gauges) as a_i e^{i k x} + a_r e^{-i k x} in front and
-a_t e^{i k x} + a_b e^{-i k x} behind, with the wavenumber k measured from the phase of the
-back record. K_r = |a_r| / |a_i|, K_t = |a_t| / |a_i|.
+1980, here with all the cells as gauges) as a_i e^{i kappa (x - x_0)} + a_r e^{-i kappa (x -
+x_0)} in front and a_t e^{i kappa (x - x_1)} + a_b e^{-i kappa (x - x_1)} behind (x_0, x_1
+the block's faces), with one complex wavenumber kappa = k + i alpha for both records, fitted
+with them (variable projection: the amplitudes by linear least squares inside a two-parameter
+nonlinear fit). K_r = |a_r| / |a_i|, K_t = |a_t| / |a_i|: amplitudes at the block faces, as
+in the analytic solution.
+
+Why the damping rate alpha: the numerical waves decay as they travel (about 0.1 % of the
+amplitude per metre at 40 cells per wavelength and 5 layers; the empty flume gives
+alpha = 1.06e-3 1/m). With a real wavenumber (``Kr_plain``, ``Kt_plain``: the earlier
+measurement, k from the phase of the back record, amplitudes as fitted over the records) the
+incident amplitude is taken ~1.3 L before the block and the transmitted one ~1.5 L after it,
+so K_t is biased low by the decay over ~3 L: in the empty flume (no block) that measurement
+gives K_t = 0.9855 where the fit with alpha gives 1.0006 (K_r 6e-4 both).
 """
 from __future__ import annotations
 
@@ -86,17 +97,43 @@ def complex_amplitudes(t, eta, omega):
     return 2.0 * (eta * np.exp(1j * omega * np.asarray(t))[:, None]).mean(axis=0)
 
 
-def separate(x, A, k):
-    """Least-squares (a_+, a_-) of A(x) = a_+ e^{i k x} + a_- e^{-i k x}."""
-    M = np.column_stack([np.exp(1j * k * x), np.exp(-1j * k * x)])
-    (ap, am), *_ = np.linalg.lstsq(M, A, rcond=None)
+def separate(x, A, k, x_ref=0.0):
+    """Least-squares (a_+, a_-) of A(x) = a_+ e^{i k (x - x_ref)} + a_- e^{-i k (x - x_ref)}
+    (k in 1/m, complex k = k_r + i alpha for waves decaying in their direction of travel)."""
+    ap, am = _fit(x, A, k, x_ref)[0]
     return ap, am
 
 
+def _fit(x, A, k, x_ref):
+    xr = np.asarray(x) - x_ref
+    M = np.column_stack([np.exp(1j * k * xr), np.exp(-1j * k * xr)])
+    c, *_ = np.linalg.lstsq(M, A, rcond=None)
+    return c, M @ c - A
+
+
+def fit_wavenumber(records, k0):
+    """The complex wavenumber kappa = k + i alpha (1/m) that fits all ``records``
+    [(x, A, x_ref), ...] best as a pair of opposite, decaying waves each (``separate``);
+    started from the real k0."""
+    from scipy.optimize import least_squares
+
+    def res(p):
+        kap = p[0] + 1j * p[1]
+        out = []
+        for x, A, xr in records:
+            r = _fit(x, A, kap, xr)[1]
+            out += [r.real, r.imag]
+        return np.concatenate(out)
+
+    sol = least_squares(res, [k0, 0.0], x_scale=[k0, 0.01 * k0])
+    return complex(sol.x[0], sol.x[1])
+
+
 def run_fixed_block(scene_file=None, *, text=None, overrides=(), analyse=4.0,
-                    samples_per_period=40) -> dict:
+                    samples_per_period=40, model_options=None) -> dict:
     """Run a fixed-block scene (file or TOML text) in-process and measure K_r, K_t; returns
-    them beside the analytic values and the wall time."""
+    them beside the analytic values and the wall time. ``model_options``: attributes set on
+    the ``Model`` before the run (e.g. ``{"lid_rhie_chow": False}``, see ``Model.set_lid``)."""
     from coupler.config import load_scene, scene_from_text
     from wave_solver.analytic.fixed_block import reflection_transmission
     from .backend import NonhydrostaticWaves
@@ -108,6 +145,10 @@ def run_fixed_block(scene_file=None, *, text=None, overrides=(), analyse=4.0,
     w0 = time.perf_counter()
     b.initialize()
     m = b.model
+    for key, val in (model_options or {}).items():
+        if not hasattr(m, key):
+            raise ValueError(f"model_options: the model has no option {key!r}")
+        setattr(m, key, val)
     g = m.grid
     T = p.wave_period
     omega = 2 * math.pi / T
@@ -137,13 +178,20 @@ def run_fixed_block(scene_file=None, *, text=None, overrides=(), analyse=4.0,
         k_num = k_lin
     ai, ar = separate(x[front], A[front], k_num)
     at, ab = separate(x[back], A[back], k_num)
+    kr_p, kt_p = abs(ar) / abs(ai), abs(at) / abs(ai)
+    a_rec = abs(ai)  # the incident amplitude over the front record
+    kap = fit_wavenumber([(x[front], A[front], o.x0), (x[back], A[back], o.x1)], k_num)
+    ai, ar = separate(x[front], A[front], kap, o.x0)
+    at, ab = separate(x[back], A[back], kap, o.x1)
     B = o.x1 - o.x0
     kr_a, kt_a, *_ = reflection_transmission(omega, h, 0.5 * B, o.draft, g=m.g)
     kr, kt = abs(ar) / abs(ai), abs(at) / abs(ai)
     return {"kB": k_lin * B, "B": B, "draft": o.draft, "period": T, "depth": h,
-            "k_linear": k_lin, "k_numerical": k_num, "Kr": kr, "Kt": kt,
+            "k_linear": k_lin, "k_numerical": kap.real, "alpha": kap.imag, "Kr": kr, "Kt": kt,
+            "Kr_plain": kr_p, "Kt_plain": kt_p, "t": np.array(ts), "eta": eta, "x": x,
+            "front": front, "back": back,
             "Kr_analytic": float(kr_a), "Kt_analytic": float(kt_a),
-            "a_incident": abs(ai), "a_back_reflected": abs(ab),
+            "a_incident": abs(ai), "a_incident_record": a_rec, "a_back_reflected": abs(ab),
             "energy": kr ** 2 + kt ** 2, "cells": g.cells, "steps": m.steps, "wall_s": wall,
             "mass_change": None, "backend": b}
 
@@ -157,7 +205,9 @@ def main(argv=None):
     r = run_fixed_block(a.scene, overrides=a.set)
     print(f"kB = {r['kB']:.3f}  Kr = {r['Kr']:.4f} (analytic {r['Kr_analytic']:.4f})  "
           f"Kt = {r['Kt']:.4f} (analytic {r['Kt_analytic']:.4f})  Kr^2 + Kt^2 = "
-          f"{r['energy']:.4f}  wall {r['wall_s']:.1f} s, {r['steps']} steps")
+          f"{r['energy']:.4f}  alpha = {r['alpha']:.2e} 1/m  (without alpha: Kr = "
+          f"{r['Kr_plain']:.4f}, Kt = {r['Kt_plain']:.4f})  wall {r['wall_s']:.1f} s, "
+          f"{r['steps']} steps")
 
 
 if __name__ == "__main__":
