@@ -138,8 +138,9 @@ def fit_sinusoid(t, y, omega: float, t0: float, t1: float) -> dict:
             "rms_residual": float(np.sqrt(np.mean(res ** 2))), "n": int(sel.sum())}
 
 
-def fit_interval(scene: dict) -> tuple[float, float]:
-    """The steady part of a run (s): whole wave periods ending at scene.duration, starting
+def fit_interval(scene: dict, end: float | None = None) -> tuple[float, float]:
+    """The steady part of a run (s): whole wave periods ending at ``end`` (default
+    scene.duration; a run stopped early ends at its last window), starting
     after the incident wave front (travelling at the group velocity c_g of linear theory
     from the source line to the floe's centre) and the wavemaker ramp have passed; at least
     one period."""
@@ -155,7 +156,7 @@ def fit_interval(scene: dict) -> tuple[float, float]:
     xf = scene["ice"]["floes"][0]["center"][0] if "ice" in scene else p["gauges"][0][0]
     ramp = p.get("wavemaker_ramp", 0.0) or 2 * T
     t_steady = abs(xf - p["wavemaker_x"]) / cg + ramp
-    end = scene["scene"]["duration"]
+    end = scene["scene"]["duration"] if end is None else end
     n = max(1, int(math.floor((end - t_steady) / T + 1e-9)))
     return end - n * T, end
 
@@ -167,9 +168,10 @@ def heave_response(floe: h5py.File, open_: h5py.File, interval=None) -> dict:
     sc = scene_of(floe)
     T = sc["wave"]["nonhydrostatic"]["wave_period"]
     omega = 2 * math.pi / T
-    t0, t1 = interval if interval is not None else fit_interval(sc)
     te, eta = gauge_eta(open_, 0)
     tz, z = floe_heave(floe)
+    t0, t1 = interval if interval is not None else fit_interval(
+        sc, min(sc["scene"]["duration"], float(tz[-1]), float(te[-1])))
     fe = fit_sinusoid(te, eta, omega, t0, t1)
     fz = fit_sinusoid(tz, z, omega, t0, t1)
     dphi = (fz["phase"] - fe["phase"] + math.pi) % (2 * math.pi) - math.pi
@@ -279,7 +281,8 @@ def analyse(path: str | Path) -> dict:
     path = Path(path)
     with h5py.File(path, "r") as floe, h5py.File(open_twin(path), "r") as open_:
         sc = scene_of(floe)
-        out = {"scene": sc["scene"]["name"]}
+        out = {"scene": sc["scene"]["name"], "status": str(floe.attrs.get("status", "?")),
+               "t_end": float(floe_heave(floe)[0][-1])}
         out["response"] = r = heave_response(floe, open_)
         t0, t1 = r["interval"]
         T = r["period"]
@@ -313,7 +316,8 @@ def table(res: dict) -> str:
     """The numbers of ``analyse`` as Markdown."""
     r, th, pt = res["response"], res["theory"], res["perturbation"]
     t0, t1 = r["interval"]
-    lines = [f"scene `{res['scene']}`, fit over {t0:g}..{t1:g} s "
+    lines = [f"scene `{res['scene']}` (run {res['status']}, last window at "
+             f"{res['t_end']:.2f} s), fit over {t0:g}..{t1:g} s "
              f"({r['fit_z']['n']} floe samples)", "",
              "| quantity | run | small-floe theory | equal-area cylinder | paper |",
              "|---|---|---|---|---|",

@@ -33,14 +33,20 @@ def _analysis():
     return single_floe
 
 
-def _floe_box(ax_kind, ax, sc, com):
+def _floe_box(ax_kind, ax, sc, com, pitch_deg=0.0):
+    """The floe's outline: in x-z its section through the centre, pitched by pitch_deg about
+    y (right-handed: a positive pitch lowers the +x end); in plan its footprint."""
     f = sc["ice"]["floes"][0]
     L, B, th = f["length"], f["width"], f.get("thickness", 1.0)
     import matplotlib.patches as mp
 
     if ax_kind == "xz":
-        ax.add_patch(mp.Rectangle((com[0] - L / 2, com[2] - th / 2), L, th, fill=False,
-                                  ec="tab:blue", lw=1.5))
+        a = np.radians(pitch_deg)
+        dx = np.array([-L, L, L, -L]) / 2
+        dz = np.array([-th, -th, th, th]) / 2
+        xs = com[0] + dx * np.cos(a) + dz * np.sin(a)
+        zs = com[2] - dx * np.sin(a) + dz * np.cos(a)
+        ax.add_patch(mp.Polygon(np.c_[xs, zs], closed=True, fill=False, ec="tab:blue", lw=1.5))
     else:
         ax.add_patch(mp.Rectangle((com[0] - L / 2, com[1] - B / 2), L, B, fc="white",
                                   ec="k", lw=0.8))
@@ -75,7 +81,10 @@ def figures(h5: h5py.File, outdir) -> list[Path]:
                 Xc = np.broadcast_to(tr["x"], zc.shape)
                 ax.quiver(Xc, zc, tr["u"], tr["w"], scale=8.0, width=0.002, color="k")
                 ax.plot(tr["x"], tr["z"][-1], color="k", lw=0.8)
-                _floe_box("xz", ax, sc, sf.floe_com(h5, tr["t"]))
+                g = h5["ice/floe0"]
+                pitch = float(np.interp(tr["t"], g["t"][:], g["euler"][:, 1])) \
+                    if "euler" in g else 0.0
+                _floe_box("xz", ax, sc, sf.floe_com(h5, tr["t"]), pitch)
                 ax.set_xlim(xf - 45, xf + 45)
                 ax.set_ylabel("z (m)")
                 ax.set_title(f"t = {tr['t']:.2f} s, y = {tr['y']:g} m", fontsize=9)
