@@ -2,9 +2,9 @@
 and error against wall time for the small release against linear theory.
 
     python benchmarks/bouncing_block.py --ice-only     # rigid and lammps without water (~1 min)
-    python benchmarks/bouncing_block.py --small        # resolution scan, small release (~15 min)
+    python benchmarks/bouncing_block.py --small        # resolution scan, small release (~12 min)
     python benchmarks/bouncing_block.py --paper        # 0.2 m release, rigid and lammps (~20 min)
-    python benchmarks/bouncing_block.py --forced       # forced heave, no coupling (~3 min)
+    python benchmarks/bouncing_block.py --forced       # forced heave, no coupling (~7 min)
     python benchmarks/bouncing_block.py --run H5 ...   # analyse finished runs (no simulation)
 
 Every run goes through the CLI (``waveice run SCENE --set ...``) into a temporary folder (or
@@ -56,6 +56,8 @@ SMALL_ROWS = [
      ["time.dt_max=0.1"]),
     ("1.667 m cells, 5 layers", "configs/bouncing_block_small.toml",
      ["grid.nx=60", "grid.ny=60", f"grid.dx={100 / 60!r}", f"grid.dy={100 / 60!r}"]),
+    ("1.25 m cells, 5 layers", "configs/bouncing_block_small.toml",
+     ["grid.nx=80", "grid.ny=80", "grid.dx=1.25", "grid.dy=1.25"]),
 ]
 
 #: lammps rows (element size D) of the same scan, 2.5 m cells and 5 layers
@@ -290,7 +292,7 @@ period = {period!r}
 """
 
 #: (cells per side, layers) of the forced-heave rows
-FORCED_ROWS = [(20, 3), (40, 3), (40, 5), (60, 5)]
+FORCED_ROWS = [(20, 3), (40, 3), (40, 5), (60, 5), (80, 5)]
 
 
 def forced(workdir: Path, rows=FORCED_ROWS, periods: float = 4.0):
