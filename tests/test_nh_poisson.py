@@ -166,5 +166,22 @@ def test_bad_solver_name_and_singular_column_are_named():
     rows = np.arange(3 * nl, 4 * nl)  # column 3: all entries zero
     for r in rows:
         s.data[s.indptr[r]:s.indptr[r + 1]] = 0.0
-    with pytest.raises(SimulationError, match=r"column 3\)"):
+    with pytest.raises(SimulationError, match=r"t = 1.5 s \(row 15, column 3"):
         s.solve(np.zeros(s.n), 1.5)
+
+
+def test_singular_column_block_falls_back_to_point_smoothing():
+    """Column 3's upper-left 2 x 2 block made singular (diagonal kept): the Thomas pivot
+    vanishes, the finest level is smoothed pointwise until the next rebuild, and the solve
+    still meets its tolerance."""
+    s = solver(state(), "amg_line", tol=1e-8)
+    s.solve(np.zeros(s.n), 0.0)
+    assert s.line
+    r0 = 3 * s.levels
+    A = s.matrix()
+    for r, c in ((r0, r0), (r0, r0 + 1), (r0 + 1, r0), (r0 + 1, r0 + 1)):
+        q = s.indptr[r] + np.flatnonzero(s.indices[s.indptr[r]:s.indptr[r + 1]] == c)[0]
+        s.data[q] = abs(A[r0, r0])
+    x = s.solve(np.zeros(s.n), 0.0)
+    assert not s.line
+    assert rel_residual(s, x) < 1e-8

@@ -279,17 +279,22 @@ class PressureSolver:
         nnz0 = self.data.size
         h["a_dat"][:nnz0] = self.data
         t0 = time.perf_counter()
+        bad = -1
         if self.line:
             bad = line_factor(h["a_ptr"], h["a_ind"], h["a_dat"], self.n, self.levels,
                               h["sub"], h["cp"], h["w"])
-        else:
-            bad = -1
+            if bad >= 0:  # a singular column block: point smoothing until the next rebuild
+                self.line = False
+        if not self.line:
             kernels.csr_diagonal(h["a_ptr"], 0, h["a_ind"], h["a_dat"], 0, self.n, h["diag"], 0)
-        if bad >= 0:
-            raise SimulationError(
-                f"nonhydrostatic wave solver: zero or non-finite pivot in the vertical line "
-                f"solve of the pressure equation at t = {t:.6g} s (row {bad}, column "
-                f"{bad // self.levels})")
+            d0 = h["diag"][:self.n]
+            if not np.all(np.isfinite(d0) & (d0 != 0.0)):
+                r = int(np.flatnonzero(~(np.isfinite(d0) & (d0 != 0.0)))[0])
+                raise SimulationError(
+                    f"nonhydrostatic wave solver: zero or non-finite diagonal of the pressure "
+                    f"equation at t = {t:.6g} s (row {r}, column {r // self.levels}"
+                    + (f"; the vertical line solve failed at row {bad}" if bad >= 0 else "")
+                    + ")")
         x = self._guess(A, b, x0)
         its, rel, rel0 = bicgstab_line(
             x, b, self.tol, self.maxiter, h["nlev"], h["n"], h["a_ptr"], h["a_po"],
@@ -405,7 +410,7 @@ def line_factor(ptr, ind, dat, n, nl, sub, cp, w):
     """Thomas factors of every column's tridiagonal block of the CSR matrix (ptr, ind, dat):
     ``sub[r]`` the coupling of row r to r - 1, ``cp[r]`` the modified super-diagonal and
     ``w[r]`` the inverse modified pivot. Returns the first row whose pivot is not finite or
-    zero (-1 if none)."""
+    zero to 1e-12 of its terms (-1 if none)."""
     for c in range(n // nl):
         r0 = c * nl
         cprev = 0.0
@@ -423,7 +428,7 @@ def line_factor(ptr, ind, dat, n, nl, sub, cp, w):
                 elif k == r + 1 and m < nl - 1:
                     up = dat[q]
             piv = b - a * cprev
-            if piv == 0.0 or not np.isfinite(piv):
+            if not np.isfinite(piv) or abs(piv) <= 1e-12 * (abs(b) + abs(a * cprev)):
                 return r
             w[r] = 1.0 / piv
             sub[r] = a
