@@ -23,7 +23,9 @@ benchmarks/README_single_floe.md):
 - the perturbation field eta(floe) - eta(no floe) at one time (cells under the floe left
   out) and its dominant radial wavelength: the wavenumber k of the concentric wave
   (a cos k r + b sin k r) / sqrt(r) that explains most of its variance over an annulus
-  around the floe (``radial_spectrum``), beside the open-water wavelength of
+  around the floe (``radial_spectrum``), and twice the mean spacing of its zero crossings
+  along four rays from the floe (``ray_wavelength``), both over the snapshots of the last
+  period, beside the open-water wavelength of
   linear theory and of the floe-free run's surface along the flume;
 - the x-z transect of dynamic pressure P_dyn = p + rho g eta (eq 14) and velocity (Fig 5).
 """
@@ -227,24 +229,32 @@ def radial_spectrum(x, y, field, centre, r_min: float, r_max: float, k):
     """Fraction of the variance of ``field`` over the cells with r_min <= r <= r_max around
     centre (m) explained by a concentric wave of wavenumber k, (a cos k r + b sin k r) /
     sqrt(r) (the far field of waves radiated from a point, amplitude ~ r^-1/2), least squares
-    in a, b for each k (rad/m) of ``k``; NaN cells left out. The peak is the radial
+    in a, b for each k (rad/m) of ``k``; NaN cells left out. ``field`` may be a stack of
+    snapshots (n, ny, nx): each gets its own a, b and the explained variance is summed. The peak is the radial
     wavenumber of a concentric pattern (both phases are fitted, so the finite annulus does
     not bias it the way a one-sided projection exp(-i k r) would)."""
     X, Y = np.meshgrid(x, y)
     r = np.hypot(X - centre[0], Y - centre[1])
-    sel = (r >= r_min) & (r <= r_max) & np.isfinite(field)
-    rs, fs = r[sel], field[sel] - np.nanmean(field[sel])
+    fields = np.asarray(field, dtype=np.float64)
+    if fields.ndim == 2:
+        fields = fields[None]
     k = np.asarray(k, dtype=np.float64)
-    w = 1.0 / np.sqrt(rs)
-    c = np.cos(np.outer(k, rs)) * w
-    s = np.sin(np.outer(k, rs)) * w
-    cc, ss, cs = (c * c).sum(1), (s * s).sum(1), (c * s).sum(1)
-    cf, sf_ = c @ fs, s @ fs
-    det = cc * ss - cs * cs
-    a = (ss * cf - cs * sf_) / det
-    b = (cc * sf_ - cs * cf) / det
-    total = float(fs @ fs)
-    return (a * cf + b * sf_) / total if total > 0 else np.zeros_like(k)
+    explained = np.zeros_like(k)
+    total = 0.0
+    for f in fields:  # several snapshots: each its own a, b, one k (summed variance)
+        sel = (r >= r_min) & (r <= r_max) & np.isfinite(f)
+        rs, fs = r[sel], f[sel] - np.nanmean(f[sel])
+        w = 1.0 / np.sqrt(rs)
+        c = np.cos(np.outer(k, rs)) * w
+        s = np.sin(np.outer(k, rs)) * w
+        cc, ss, cs = (c * c).sum(1), (s * s).sum(1), (c * s).sum(1)
+        cf, sf_ = c @ fs, s @ fs
+        det = cc * ss - cs * cs
+        a = (ss * cf - cs * sf_) / det
+        b = (cc * sf_ - cs * cf) / det
+        explained += a * cf + b * sf_
+        total += float(fs @ fs)
+    return explained / total if total > 0 else np.zeros_like(k)
 
 
 def dominant_wavelength(x, y, field, centre, r_min: float, r_max: float) -> float:
@@ -261,6 +271,31 @@ def dominant_wavelength(x, y, field, centre, r_min: float, r_max: float) -> floa
     else:
         kk = k[i]
     return float(2 * np.pi / kk)
+
+
+def zero_crossings(r, v) -> np.ndarray:
+    """Positions (m) where v changes sign along ascending r (linear interpolation)."""
+    o = np.argsort(r)
+    r, v = np.asarray(r)[o], np.asarray(v)[o]
+    i = np.nonzero(v[:-1] * v[1:] < 0)[0]
+    return r[i] - v[i] * (r[i + 1] - r[i]) / (v[i + 1] - v[i])
+
+
+def ray_wavelength(x, y, fields, centre, r_min: float, r_max: float) -> tuple[float, int]:
+    """Twice the mean spacing (m) of successive zero crossings of the perturbation along the
+    four rays from the floe's centre along +-x and +-y (the grid row and column through the
+    centre), r_min <= r <= r_max, over the snapshots ``fields`` (n, ny, nx); returns the
+    wavelength and the number of spacings it is the mean of."""
+    j = int(np.argmin(np.abs(y - centre[1])))
+    i = int(np.argmin(np.abs(x - centre[0])))
+    gaps = []
+    for f in np.asarray(fields, dtype=np.float64).reshape(-1, len(y), len(x)):
+        for r, v in ((x - centre[0], f[j]), (centre[0] - x, f[j]), (y - centre[1], f[:, i]),
+                     (centre[1] - y, f[:, i])):
+            m = (r >= r_min) & (r <= r_max) & np.isfinite(v)
+            z = zero_crossings(r[m], v[m])
+            gaps += list(np.diff(z))
+    return (2.0 * float(np.mean(gaps)), len(gaps)) if gaps else (math.nan, 0)
 
 
 def open_wavelength(open_: h5py.File, t: float, x_range: tuple[float, float]) -> float:
@@ -291,6 +326,10 @@ def analyse(path: str | Path) -> dict:
         out["theory"] = lin = linear_theory(sc)
         t_fig = figure_times(floe)[1]
         ts, x, y, d = perturbation(floe, open_, t_fig)
+        T = out["response"]["period"]
+        snaps = floe["wave/snapshots/t"][:]
+        last = [float(t) for t in snaps if ts - T < t <= ts + 1e-9]  # the last period
+        stack = np.stack([perturbation(floe, open_, t)[3] for t in last])
         xc, yc = sc["ice"]["floes"][0]["center"]
         half = 0.5 * math.hypot(sc["ice"]["floes"][0]["length"],
                                 sc["ice"]["floes"][0]["width"])
@@ -298,8 +337,10 @@ def analyse(path: str | Path) -> dict:
         out["perturbation"] = {
             "t": ts, "max_abs": float(np.nanmax(np.abs(d))),
             "rms": float(np.sqrt(np.nanmean(d ** 2))),
-            "wavelength": dominant_wavelength(x, y, d, (xc, yc), half, r_max),
-            "r_range": (half, r_max)}
+            "wavelength": dominant_wavelength(x, y, stack, (xc, yc), half, r_max),
+            "r_range": (half, r_max), "times": last}
+        out["perturbation"]["ray_wavelength"], out["perturbation"]["ray_gaps"] = \
+            ray_wavelength(x, y, stack, (xc, yc), half, r_max)
         p = sc["wave"]["nonhydrostatic"]
         x_lo = p["wavemaker_x"] + 0.25 * lin["wavelength"]
         x_hi = sc["grid"]["x0"] + sc["grid"]["nx"] * sc["grid"]["dx"] - p.get("sponge_east", 0)
@@ -328,8 +369,12 @@ def table(res: dict) -> str:
              f"| lag (s) | {r['lag_s']:+.3f} | 0 | {th['cylinder_lag_s']:+.3f} | ~1 |",
              f"| lag / T | {r['lag_fraction']:+.3f} | 0 | "
              f"{th['cylinder_lag_s'] / r['period']:+.3f} | ~0.2 |",
-             f"| perturbation wavelength (m), t = {pt['t']:g} s | {pt['wavelength']:.1f} | "
+             f"| perturbation wavelength (m), radial fit, {pt['times'][0]:g}-{pt['t']:g} s,"
+             f" r {pt['r_range'][0]:.0f}-{pt['r_range'][1]:.0f} m | {pt['wavelength']:.1f} | "
              f"{th['wavelength']:.1f} (open water) | | ~35 |",
+             f"| perturbation wavelength (m), zero crossings on 4 rays "
+             f"({pt['ray_gaps']} spacings) | {pt['ray_wavelength']:.1f} | "
+             f"{th['wavelength']:.1f} | | ~35 |",
              f"| open-run wavelength along the flume (m) | {res['open_wavelength']:.1f} | "
              f"{th['wavelength']:.1f} | | |",
              f"| perturbation max / rms (m) | {pt['max_abs']:.4f} / {pt['rms']:.4f} | | | |",

@@ -220,6 +220,18 @@ def test_smoke_perturbation(smoke_pair):
     assert rms(far) < 0.25 * rms(near)
 
 
+def test_smoke_perturbation_wavelength(smoke_pair):
+    """Twice the mean zero-crossing spacing of the perturbation along four rays from the
+    floe over the last period: within 15 % of the open-water wavelength of linear theory,
+    34.9 m (measured 31.8 and 33.0 m with the two lid-code versions; the smoke flume's walls
+    are 15 m from the floe's centre, so the rays are short)."""
+    res = sf.analyse(smoke_pair)
+    pt = res["perturbation"]
+    assert pt["ray_gaps"] >= 5
+    assert pt["ray_wavelength"] == pytest.approx(res["theory"]["wavelength"], rel=0.15)
+    assert res["open_wavelength"] == pytest.approx(res["theory"]["wavelength"], rel=0.05)
+
+
 def test_smoke_report_draws_the_scene_figures(smoke_pair, tmp_path):
     """`waveice report` on the floe run finds its floe-free twin and draws Figs 5-7."""
     p = run_cli("report", smoke_pair, "--outdir", tmp_path / "fig", timeout=120)
