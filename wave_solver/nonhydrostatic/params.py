@@ -158,7 +158,6 @@ class NonhydrostaticParams:
     energy_regions: list[list[float]] = param([], unit="m", doc="[[x_a, x_b, y_a, y_b], "
                                               "...]: regions whose wave energy per unit area "
                                               "(eq 15) is recorded.")
-
     snapshot_interval: float = param(0.0, unit="s", ge=0, doc="Interval of field snapshots "
                                      "(0: none): the surface elevation (/wave/snapshots: "
                                      "eta, covered, (time, ny, nx)) and the x-z transects; "
