@@ -39,3 +39,33 @@ def test_reflection_error_falls_with_resolution():
                                                         periods=14.0), analyse=2.0)
         errs.append(abs(r["Kr"] - r["Kr_analytic"]))
     assert errs[1] < 0.8 * errs[0], errs
+
+
+def test_report_figures_of_the_smoke_run(tmp_path):
+    """`waveice run` of the smoke scene, then `waveice report`: the fixed-block figures are
+    drawn, and K_r, K_t from the scene's two gauge arrays (6 gauges each, the solver's own
+    sample times) are those of the full-record measurement's accuracy: K_r within 16 % and
+    K_t within 7 % of Mei & Black at the run's kB (measured -12.7 %, +1.7 %)."""
+    import sys
+
+    import h5py
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from conftest import run_cli
+
+    from coupler.report_scenes.fixed_block import coefficients
+
+    out = tmp_path / "fb.h5"
+    r = run_cli("run", ROOT / "configs" / "fixed_block_2d_smoke.toml", "--out", out,
+                "--quiet", timeout=600)
+    assert r.returncode == 0, r.stderr
+    r = run_cli("report", out, "--outdir", tmp_path / "fig")
+    assert r.returncode == 0, r.stderr
+    for name in ("fixed_block_records.png", "fixed_block_coefficients.png"):
+        assert (tmp_path / "fig" / name).stat().st_size > 5000
+    with h5py.File(out, "r") as h5:
+        c = coefficients(h5)
+    assert c["kB"] == pytest.approx(1.2566, abs=1e-3)
+    assert abs(c["Kr"] / c["Kr_analytic"] - 1) < 0.16
+    assert abs(c["Kt"] / c["Kt_analytic"] - 1) < 0.07
+    assert c["a_incident"] == pytest.approx(0.0045, rel=0.1)

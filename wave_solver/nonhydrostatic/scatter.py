@@ -48,6 +48,10 @@ def fixed_block_scene_text(*, period_s=2.0, depth=1.0, draft=0.3, width=1.0, hei
     back1 = back0 + 1.5 * L
     total = back1 + 0.5 * L + 2.0 * L
     nx = int(math.ceil(total / dx))
+    # gauge arrays over the two records, 0.3 L apart (6 each; K_r, K_t from them in the
+    # report, coupler/report_scenes/fixed_block.py)
+    gx = [3.0 * L + q * 0.3 * L for q in range(6)] + [back0 + q * 0.3 * L for q in range(6)]
+    gauges = ", ".join(f"[{x!r}, 0.5, -0.1]" for x in gx)
     return f"""# Regular waves on a fixed surface-piercing rectangle in a 2-D flume (issue 5):
 # T = {period_s:g} s in {depth:g} m (L = {L:.4f} m, kh = {k * depth:.3f}), block B = {nb * dx:.4f} m
 # (kB = {k * nb * dx:.3f}), draft {draft:g} m; {cells_per_wavelength} cells per wavelength,
@@ -80,7 +84,7 @@ wavemaker_x = {2.5 * L!r}
 sponge_west = {1.5 * L!r}
 sponge_east = {2.0 * L!r}
 drag = {"true" if drag else "false"}
-gauges = [[{3.0 * L!r}, 0.5, -0.1], [{4.5 * L!r}, 0.5, -0.1], [{back0!r}, 0.5, -0.1], [{back1!r}, 0.5, -0.1]]
+gauges = [{gauges}]
 energy_regions = [[{3.0 * L!r}, {4.5 * L!r}, 0.0, 1.0], [{back0!r}, {back1!r}, 0.0, 1.0]]
 
 [[wave.nonhydrostatic.objects]]
