@@ -477,14 +477,20 @@ def vcycle_line(nlev, n, a_ptr, a_po, a_ind, a_dat, a_no, diag, p_ptr, p_po, p_i
         vo = v_off[l]
         for i in range(n[l]):
             xs[vo + i] = 0.0
-        if l == 0 and line:
-            line_gauss_seidel(a_ptr, a_ind, a_dat, n0, nl, sub, cp, w, xs, bs, True)
+        if l == 0:
+            # one forward sweep from zero leaves the residual -U x (U: the couplings to later
+            # columns / rows): half the entries of a product with A
+            if line:
+                line_gauss_seidel(a_ptr, a_ind, a_dat, n0, nl, sub, cp, w, xs, bs, True)
+            else:
+                kernels._gauss_seidel(a_ptr, 0, a_ind, a_dat, 0, diag, n0, xs, bs, 0, True, 1)
+            upper_residual(a_ptr, a_ind, a_dat, n0, nl if line else 1, xs, rs)
         else:
             kernels._gauss_seidel(a_ptr, a_po[l], a_ind, a_dat, a_no[l], diag, n[l], xs, bs,
                                   vo, True, 1)
-        kernels._spmv(a_ptr, a_po[l], a_ind, a_dat, a_no[l], n[l], xs, vo, rs, vo, False)
-        for i in range(n[l]):
-            rs[vo + i] = bs[vo + i] - rs[vo + i]
+            kernels._spmv(a_ptr, a_po[l], a_ind, a_dat, a_no[l], n[l], xs, vo, rs, vo, False)
+            for i in range(n[l]):
+                rs[vo + i] = bs[vo + i] - rs[vo + i]
         kernels._spmv(r_ptr, r_po[l], r_ind, r_dat, r_no[l], n[l + 1], rs, vo, bs,
                       v_off[l + 1], False)
     lc = nlev - 1
@@ -678,3 +684,18 @@ def vertical_ratio(ptr, ind, dat, n, nl):
             else:
                 hz += abs(dat[q])
     return v / hz if hz > 0 else np.inf
+
+
+@njit(cache=True)
+def upper_residual(ptr, ind, dat, n, bl, x, r):
+    """r = b - A x after one forward (block) Gauss-Seidel sweep from x = 0 with blocks of
+    ``bl`` rows: r_i = -sum of a_ij x_j over the j in later blocks (the sweep zeroed the rest
+    of each row's residual when it solved the row's block)."""
+    for i in range(n):
+        hi = (i // bl + 1) * bl
+        s = 0.0
+        for q in range(ptr[i], ptr[i + 1]):
+            j = ind[q]
+            if j >= hi:
+                s += dat[q] * x[j]
+        r[i] = -s
