@@ -74,12 +74,14 @@ class WaveBackend(Backend):
 
     @abstractmethod
     def advance(self, t0: float, t1: float, ice: IceFields | None,
-                want: np.ndarray | None) -> WaveFields | None:
+                want: np.ndarray | None, ice_time: float | None = None) -> WaveFields | None:
         """Advance from t0 to t1 (s), exactly, taking as many internal steps as needed.
 
-        ``ice``: the ice fields at t0 (or the implicit scheme's current guess for the
-        window), ``None`` when the scene has no ice. ``want``: sorted flat cells whose
-        ``WaveFields`` the ice needs at t1 (``None``: return ``None``).
+        ``ice``: the ice fields, ``None`` when the scene has no ice; ``ice_time`` (s): the
+        time they hold: t0 (``None`` means t0: the explicit scheme hands over the ice of the
+        window's start) or t1 (the implicit scheme's iterate: the ice side's answer, or a
+        guess of it, for the window's end). ``want``: sorted flat cells whose ``WaveFields``
+        the ice needs at t1 (``None``: return ``None``).
         """
 
 

@@ -295,7 +295,9 @@ class Coordinator:
             return None
         return self.grid.dilate(ice.cells, self.scene.coupling.halo)
 
-    def _wave_step(self, win: Window, ice: IceFields | None):
+    def _wave_step(self, win: Window, ice: IceFields | None, ice_t: int | None = None):
+        """One wave pass over ``win`` with ``ice``, which holds at tick ``ice_t`` (None: the
+        window's start, the explicit scheme; the implicit scheme passes the window's end)."""
         arrays = {}
         if ice is not None:
             arrays.update(ice.to_arrays())
@@ -303,6 +305,8 @@ class Coordinator:
         if want is not None:
             arrays["want"] = want
         body = {"t0": win.t0, "t1": win.t1}
+        if ice_t is not None:
+            body["ice_t"] = ice_t
         if win.is_last(self._end):
             body["last"] = True  # no step proposal needed after the run's last window
         msg = self._request("wave", "advance", win.t0, body, arrays)
@@ -347,7 +351,7 @@ class Coordinator:
 
         return implicit_window(
             self.scene.coupling, self._accel, self._scales, self.ice_fields, self.wave_fields,
-            lambda ice: self._wave_step(win, ice),
+            lambda ice: self._wave_step(win, ice, win.t1),
             lambda w0, w1: self._ice_step(win, w0, w1), restore, to_seconds(win.t0))
 
     def _loop(self):
@@ -903,7 +907,8 @@ class LocalPair:
         halo = self.scene.coupling.halo
 
         def wave_step(ice):
-            return self.wave.advance(t0, t1, ice, self.grid.dilate(ice.cells, halo)), {}
+            return self.wave.advance(t0, t1, ice, self.grid.dilate(ice.cells, halo),
+                                     ice_time=t1), {}
 
         def ice_step(w0, w1):
             return self.ice.advance(t0, t1, nsub, w0, w1), {}

@@ -160,7 +160,8 @@ class Runner:
         if self.component == "wave":
             ice = IceFields.from_arrays(a)
             want = np.asarray(a["want"], dtype=np.int64) if "want" in a else None
-            out = self.backend.advance(t0, t1, ice, want)
+            ice_time = to_seconds(b["ice_t"]) if "ice_t" in b else None
+            out = self.backend.advance(t0, t1, ice, want, ice_time=ice_time)
             if not b.get("last"):
                 body["dt_next"] = float(self.backend.propose_step())
             arrays = out.to_arrays() if out is not None else {}

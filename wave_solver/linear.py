@@ -211,7 +211,7 @@ class LinearWaves(WaveBackend):
         t = self.scene.time
         return float(min(max(self.p.dt, t.dt_min), t.dt_max))
 
-    def advance(self, t0, t1, ice, want):
+    def advance(self, t0, t1, ice, want, ice_time=None):
         if not t1 > t0:
             raise SimulationError(f"linear waves: window [{t0}, {t1}] s is empty or reversed")
         self._record(t1)
@@ -220,16 +220,22 @@ class LinearWaves(WaveBackend):
         cells = np.asarray(want, dtype=np.int64)
         x, y = self.grid.centres(cells)
         return WaveFields(cells=cells.copy(), eta=self.eta_at(x, y, t1),
-                          force=self.window_force(cells, ice, t0, t1))
+                          force=self.window_force(cells, ice, t0, t1, ice_time))
 
-    def window_force(self, cells, ice: IceFields | None, t0: float, t1: float) -> np.ndarray:
+    def window_force(self, cells, ice: IceFields | None, t0: float, t1: float,
+                     ice_time: float | None = None) -> np.ndarray:
         """The force (N) the ice side holds over [t0, t1]: ``ice_force`` at the window's midpoint
-        with the ice of t0 moved up by half a window at its mean vertical velocity. Evaluating
-        at t1 with the ice of t0 instead would lead the ice's motion by a window and, through
-        the submerged volume, give a spurious mean surge force of first order in the window."""
+        with the ice moved to it at its vertical velocity (ice of t0, ``ice_time`` None or t0:
+        up by half a window; ice of t1, the implicit iterate: back by half a window).
+        Evaluating at t1 with the ice of t0 instead would lead the ice's motion by a window and,
+        through the submerged volume, give a spurious mean surge force of first order in the
+        window."""
         if ice is None or ice.cells.size == 0:
             return self.ice_force(cells, ice, 0.5 * (t0 + t1))
-        shift = 0.5 * (t1 - t0) * np.asarray(ice.velocity)[:, 2]
+        half = 0.5 * (t1 - t0)
+        if ice_time is not None and abs(ice_time - t1) < abs(ice_time - t0):
+            half = -half
+        shift = half * np.asarray(ice.velocity)[:, 2]
         moved = IceFields(cells=ice.cells, z_t=ice.z_t + shift, z_b=ice.z_b + shift,
                           volume=ice.volume, velocity=ice.velocity,
                           acceleration=ice.acceleration)

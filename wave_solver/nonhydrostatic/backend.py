@@ -115,6 +115,7 @@ class NonhydrostaticWaves(WaveBackend):
         self._snaps: list[dict] = []  # snapshot rows (only windows ending on a snapshot time)
         self._saved = None
         self._sent: dict = {}  # window end time (s) -> WaveFields sent then (see _fields)
+        self._ice_at: dict = {}  # window end time (s) -> IceFields received for it (IceLid)
         self._snap_next = None  # time (s) of the next snapshot; None: no snapshots
 
     # ---- set-up --------------------------------------------------------------------------
@@ -174,7 +175,7 @@ class NonhydrostaticWaves(WaveBackend):
                     dt = 0.5 * rest
         return dt
 
-    def advance(self, t0, t1, ice: IceFields | None, want):
+    def advance(self, t0, t1, ice: IceFields | None, want, ice_time=None):
         m = self.model
         if not t1 > t0:
             raise SimulationError(f"nonhydrostatic waves: window [{t0}, {t1}] s is empty or "
@@ -188,8 +189,17 @@ class NonhydrostaticWaves(WaveBackend):
                 raise SimulationError("nonhydrostatic waves: floating ice needs the "
                                       "non-hydrostatic pressure (wave.nonhydrostatic."
                                       "hydrostatic = true)")
-            ice_lid = objects.IceLid(m.grid, ice, t0)
+            if ice_time is not None and abs(ice_time - t1) <= 1e-9 * max(1.0, abs(t1)):
+                # implicit iterate (fields of t1): the lid moves at the mean velocity of the ice
+                # handed over at t0 (objects.IceLid)
+                ice_lid = objects.IceLid(m.grid, ice, t0, self._ice_at.get(round(t0, 9)), t1)
+            else:
+                ice_lid = objects.IceLid(m.grid, ice, t0)
             self._ice = ice
+            prev = self._ice_at.get(round(t0, 9))
+            self._ice_at = {round(t1, 9): ice}
+            if prev is not None:
+                self._ice_at[round(t0, 9)] = prev
         if ice_lid is not None or self.object_lid is not None:
             src = self.object_lid
             if ice_lid is not None:

@@ -94,17 +94,40 @@ class ObjectLid:
 
 
 class IceLid:
-    """Lid from the ice backend's ``IceFields`` of one window (t0: the time they hold)."""
+    """Lid from the ice backend's ``IceFields`` of one window [t0, t1] (s).
 
-    def __init__(self, grid, ice, t0):
+    Explicit coupling (``t1`` None): the fields hold at t0 and the lid moves on from there at
+    their vertical velocity, z_b(t) = z_b + w (t - t0). Implicit coupling (``t1`` given): the
+    fields are the ice's answer for t1 and ``prev`` those it held at t0 (the last window's);
+    the lid moves at the trapezoidal mean w = (w0 + w1) / 2 of the two fields' vertical
+    velocities and reaches z_b1 at t1, z_b(t) = z_b1 - w (t1 - t), so the fluid sees the
+    window's mean velocity (second order in the window). The velocities are used rather than
+    the chord (z_b1 - z_b0) / (t1 - t0) because a bonded floe's binned z_b (its lowest
+    element's extent in the cell) jumps when another element becomes the lowest. Holding the end velocity over the whole window instead
+    leads the floe's motion by half a window, which through the added mass A33 acts as a
+    negative damping A33 omega^2 (t1 - t0) / 2 (bouncing block smoke, 0.19 s windows: first
+    half-cycle ratio 0.90 against 0.73 converged; with the mean velocity 0.80). Cells without
+    a value at t0 go back from t1 at their own velocity.
+    """
+
+    def __init__(self, grid, ice, t0, prev=None, t1=None):
         g = grid
         self.grid = grid
         area = g.dx * g.dy
         cov = ice.covered(area)
         self.cells = ice.cells[cov]
-        self.zb0 = ice.z_b[cov]
-        self.vel = ice.velocity[cov]
+        self.zb0 = ice.z_b[cov].copy()
+        self.vel = ice.velocity[cov].copy()
         self.t0 = float(t0)
+        if t1 is not None:
+            dt = float(t1) - self.t0
+            w = self.vel[:, 2]
+            if prev is not None and prev.cells.size:
+                pos = np.minimum(np.searchsorted(prev.cells, self.cells), prev.cells.size - 1)
+                hit = prev.cells[pos] == self.cells
+                w = np.where(hit, 0.5 * (w + np.asarray(prev.velocity)[pos, 2]), w)
+            self.vel[:, 2] = w
+            self.zb0 = self.zb0 - w * dt
 
     def __call__(self, t):
         g = self.grid
