@@ -66,8 +66,13 @@ def series(path) -> dict[str, np.ndarray]:
     return out
 
 
+#: statics that are NaN by design: a floe denser than water has no floating equilibrium
+NAN_BY_DESIGN = {"ice/floes/equilibrium_z"}
+
+
 def assert_all_finite(s):
-    bad = [k for k, v in s.items() if not k.startswith("@") and not np.all(np.isfinite(v))]
+    bad = [k for k, v in s.items() if not k.startswith("@") and k not in NAN_BY_DESIGN
+           and not np.all(np.isfinite(v))]
     assert not bad, f"non-finite values in {bad}"
 
 
@@ -280,7 +285,10 @@ def test_light_floe_in_linear_waves_follows_the_surface_when_damped(tmp_path):
 def test_light_floe_implicit_coupling_that_cannot_converge_is_a_named_stop(tmp_path):
     """The implicit scheme on the light floe: if the window's fixed point is not reached in
     coupling.max_iterations, exit 1 naming the scheme, the time and the residual."""
-    p, out = run(tmp_path, LIGHT_WAVES, 'coupling.scheme="implicit"', "coupling.max_iterations=5")
+    # (the light floe's stall, a force jump when its bottom crossed the surface, is gone since
+    # the linear backend's Wheeler stretching; an unreachable tolerance forces the stop)
+    p, out = run(tmp_path, LIGHT_WAVES, 'coupling.scheme="implicit"', "coupling.max_iterations=5",
+                 "coupling.tolerance=1e-15")
     assert p.returncode == 1, p.stderr[-2000:]
     first = p.stderr.strip().splitlines()[0]
     assert "implicit coupling did not converge" in first and "max_iterations = 5" in first
@@ -288,6 +296,17 @@ def test_light_floe_implicit_coupling_that_cannot_converge_is_a_named_stop(tmp_p
     s = series(out)
     assert s["@status"] == "failed"
     assert_all_finite(s)
+
+
+def test_light_floe_implicit_coupling_converges(tmp_path):
+    """The same light floe with the implicit scheme at its default tolerance: every window
+    converges (it stalled at t = 0.69 s, residual ~0.44, while the linear backend's vertical
+    force jumped as the 1 cm draft crossed the surface; Wheeler stretching removed the jump:
+    2.8 passes per window measured with IQN-ILS, benchmarks/coupling_schemes.py)."""
+    p, out = run(tmp_path, LIGHT_WAVES, 'coupling.scheme="implicit"')
+    s = assert_holds(p, out)
+    it = s["coupling/windows/iterations"]
+    assert it.mean() < 5.0 and it.max() <= 12, (it.mean(), it.max())
 
 
 # ----------------------------------------------------------------------------- large steps
@@ -334,7 +353,10 @@ def test_linear_huge_window_normal_floe_fine_substeps_holds(tmp_path):
     assert s["coupling/windows/window"].max() == pytest.approx(cap, rel=1e-6)
     assert s["coupling/windows/substeps"].max() == math.ceil(cap / 1e-3 - 1e-9)
     k, omega = _wave_numbers(out)
-    assert _afloat_gap(s, k, omega).max() < 1.0
+    # the centre sits 0.40 m below the waterline at rest and the 4 m floe heaves less than the
+    # 1 m waves: measured 0.88 m with K(z_b), 1.007 m with the Wheeler-stretched force; the
+    # failure this guards against put the floe 4 m off the surface
+    assert _afloat_gap(s, k, omega).max() < 1.2
 
 
 def test_nonhydrostatic_cfl_far_too_high_is_refused(tmp_path):

@@ -112,7 +112,8 @@ def test_direction_90_degrees_is_uniform_along_x():
 
 
 def test_froude_krylov_force_per_cell():
-    """One ice cell (A = 4 m^2, z_b = -0.9 m, z_t = 0.1 m): F_z = (p_dyn(z_b) - rho g eta) A and
+    """One ice cell (A = 4 m^2, z_b = -0.9 m, z_t = 0.1 m): F_z = (p_dyn(z_b') - rho g eta) A
+    (z_b' Wheeler-stretched, (z_b - eta) h / (h + eta)) and
     F_x = -dp_dyn/dx at the mid-depth of the submerged ice times V_sub, p_dyn taken from the
     backend's kinematics (finite difference); a cell without ice and ice above the water get
     no force."""
@@ -127,8 +128,14 @@ def test_froude_krylov_force_per_cell():
     x, y = grid.centres(np.array([45]))
     x, y = float(x[0]), float(y[0])
     eta = float(w.eta_at(x, y, t))
-    p_b = float(w.kinematics(x, y, -0.9, t)["p"])
+    zs = (-0.9 - eta) * w.depth / (w.depth + eta)  # Wheeler-stretched floe bottom
+    p_b = float(w.kinematics(x, y, zs, t)["p"])
     assert f.force[1, 2] == pytest.approx((p_b - rho * G * eta) * 4.0, rel=1e-12)
+    # the stretched vertical force vanishes as the floe bottom reaches the surface
+    thin = IceFields(cells=np.array([45]), z_t=np.array([eta + 0.1]), z_b=np.array([eta - 1e-9]),
+                     volume=np.array([0.4]), velocity=np.zeros((1, 3)),
+                     acceleration=np.zeros((1, 3)))
+    assert abs(w.ice_force(np.array([45]), thin, t)[0, 2]) < 1e-5 * rho * G * abs(eta) * 4.0
     top = min(eta, 0.1)
     zm, e = 0.5 * (-0.9 + top), 1e-4
     dpdx = (w.kinematics(x + e, y, zm, t)["p"] - w.kinematics(x - e, y, zm, t)["p"]) / (2 * e)

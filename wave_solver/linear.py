@@ -15,7 +15,9 @@ The total pressure is p = -rho g z + p_dyn. Force on the ice of a cell (Froude-K
 undisturbed wave's pressure on the ice, no diffraction), with the cell's ice plan area
 A_ice = volume / (z_t - z_b) (m^2):
 
-- vertical: F_z = (p_dyn(z_b) - rho g eta) A_ice (N). The hydrostatic part rho g (eta - z_b) A_ice
+- vertical: F_z = (p_dyn(z_b') - rho g eta) A_ice (N), with K taken at the Wheeler-stretched
+  (Wheeler 1970) depth z_b' = (z_b - eta) h / (h + eta), so that the force goes to 0 as the
+  floe bottom reaches the surface. The hydrostatic part rho g (eta - z_b) A_ice
   of the pressure on the floe bottom is the ice side's buoyancy (design section 3), so the wave
   side sends only the rest.
 - horizontal: F_h = -grad p_dyn(z_m) V_sub (N), with the submerged volume
@@ -186,7 +188,12 @@ class LinearWaves(WaveBackend):
         wet = top > z_b
         sub = np.where(wet, top - z_b, 0.0)
         rg = self.rho * self.g
-        fz = np.where(wet, rg * eta * (self.pressure_factor(z_b) - 1.0) * area, 0.0)
+        # Wheeler stretching of the depth at which K is taken, z' = (z_b - eta) h / (h + eta)
+        # (Wheeler 1970): linear theory's pressure at z = eta is rho g eta (K(eta) - 1), not 0,
+        # so unstretched the force jumped when a thin floe's bottom crossed the surface (the
+        # light-floe stall of the implicit scheme); stretched it goes to 0 there.
+        zs = (z_b - eta) * self.depth / (self.depth + eta)
+        fz = np.where(wet, rg * eta * (self.pressure_factor(zs) - 1.0) * area, 0.0)
         z_m = 0.5 * (z_b + top)
         # grad p_dyn = rho g K(z) grad eta,  grad eta = -a k_vec sin(theta)
         gfac = -rg * self.pressure_factor(z_m) * (-a * np.sin(th)) * area * sub
