@@ -40,7 +40,7 @@ sponge_west = {L!r}
 sponge_east = {1.5 * L!r}
 """
     m = model_from_scene(scene_from_text(text, "<oblique>"))
-    assert m.solver.method == "amg"
+    assert m.solver.method in ("amg", "amg_line")  # auto picks amg_line in 3-D when it pays
     t0 = 8 * T
     m.advance_to(t0)
     ts, rows = [], []
