@@ -3,11 +3,12 @@ against Mei & Black (1969), and their approach to it with resolution.
 
 Measured (benchmarks/README_coupled.md), K_r and K_t at the block faces with the decay of the
 numerical waves fitted (``scatter.py``): kB = 1.257, d / h = 0.3, analytic K_r = 0.8105,
-K_t = 0.5858; 20 cells per wavelength and 5 layers give K_r = 0.725, K_t = 0.612 (-10.5 %,
-+4.4 %, Kr^2 + Kt^2 = 0.90); the measurement without the decay (amplitudes where the records
-are) gave K_r = 0.648, K_t = 0.543 (-20 %, -7 %) for the same run. The 2 % target of the
-issue is NOT met (the sigma step at the floe side makes the block act about one cell
-narrower, and some energy is lost at the edges); these bounds hold the present accuracy.
+K_t = 0.5858; 20 cells per wavelength and 5 layers give K_r = 0.763, K_t = 0.562 (-5.8 %,
+-4.1 %, Kr^2 + Kt^2 = 0.90). Without the floe side's push on the open column
+(``Model.lid_side_pressure = False``) the same run gave K_r -10.5 %, K_t +4.4 %; the
+measurement without the decay (amplitudes where the records are) gives K_r -16 %. The 2 %
+target of the issue is NOT met (kB scan 3.7 % at 40 cells per wavelength); these bounds hold
+the present accuracy.
 """
 from pathlib import Path
 
@@ -20,12 +21,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_smoke_scene_reflects_and_transmits_near_the_linear_solution():
     """Smoke size (20 cells per L, 5 layers, 14 periods): the block reflects and transmits
-    partially, K_r within 13 % and K_t within 7 % of the analytic values (the measurement
-    without the waves' decay fails the K_r bound: -20 %), 0.85 < Kr^2 + Kt^2 < 1."""
+    partially, K_r within 8 % and K_t within 6 % of the analytic values (without the floe
+    side's push K_r is -10.5 %; the measurement without the waves' decay gives -16 %),
+    0.85 < Kr^2 + Kt^2 < 1."""
     r = run_fixed_block(ROOT / "configs" / "fixed_block_2d_smoke.toml")
     assert r["Kr_analytic"] == pytest.approx(0.8105, abs=5e-4)
-    assert abs(r["Kr"] / r["Kr_analytic"] - 1) < 0.13
-    assert abs(r["Kt"] / r["Kt_analytic"] - 1) < 0.07
+    assert abs(r["Kr"] / r["Kr_analytic"] - 1) < 0.08
+    assert abs(r["Kt"] / r["Kt_analytic"] - 1) < 0.06
     assert 0.85 < r["energy"] < 1.0
     assert 0.0 < r["alpha"] < 0.05  # 1/m: the waves decay, slowly
     assert r["a_incident_record"] == pytest.approx(0.005, rel=0.1)  # the source makes H / 2
@@ -44,8 +46,9 @@ def test_reflection_error_falls_with_resolution():
 def test_report_figures_of_the_smoke_run(tmp_path):
     """`waveice run` of the smoke scene, then `waveice report`: the fixed-block figures are
     drawn, and K_r, K_t from the scene's two gauge arrays (6 gauges each, the solver's own
-    sample times) are those of the full-record measurement's accuracy: K_r within 16 % and
-    K_t within 7 % of Mei & Black at the run's kB (measured -12.7 %, +1.7 %)."""
+    sample times) are near the full-record measurement's: K_r within 12 % and K_t within
+    9 % of Mei & Black at the run's kB (measured -8.3 %, -6.4 %; every cell: -5.8 %,
+    -4.1 %)."""
     import sys
 
     import h5py
@@ -66,6 +69,6 @@ def test_report_figures_of_the_smoke_run(tmp_path):
     with h5py.File(out, "r") as h5:
         c = coefficients(h5)
     assert c["kB"] == pytest.approx(1.2566, abs=1e-3)
-    assert abs(c["Kr"] / c["Kr_analytic"] - 1) < 0.16
-    assert abs(c["Kt"] / c["Kt_analytic"] - 1) < 0.07
+    assert abs(c["Kr"] / c["Kr_analytic"] - 1) < 0.12
+    assert abs(c["Kt"] / c["Kt_analytic"] - 1) < 0.09
     assert c["a_incident"] == pytest.approx(0.0045, rel=0.1)

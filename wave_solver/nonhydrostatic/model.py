@@ -117,6 +117,7 @@ class Model:
         self.lid_central_halo = 0
         self.lid_rhie_chow = False  # the projection's face fluxes at covered columns, set_lid
         self.lid_reconstruct = True
+        self.lid_side_pressure = True  # the floe side's hydrostatic push on open columns
         self._qf = {}  # per state ("q0", "b1", "b2"): those face fluxes, see _impose_face_fluxes
         self._flag_cache = {}
         self.lid_relax = 3.0
@@ -212,7 +213,10 @@ class Model:
         loses the fluxes into the covered columns). On the x and y faces touching a covered
         column the fluxes are central (``lid_central``; no HLL diffusion across the lid edge,
         where the sigma layers step by the draft in one cell: that diffusion cost ~20 % of
-        the wave energy at a fixed block).
+        the wave energy at a fixed block). ``lid_side_pressure`` (on): the floe side's
+        hydrostatic push on the open column next to it, which the well-balanced flux form
+        shares out over the step (``_side_pressure``); without it the block acts about one
+        cell narrower.
 
         ``lid_rhie_chow`` (off by default): on the faces touching a covered column the
         explicit mass flux is replaced (shifted uniformly over the layers) by the
@@ -226,7 +230,7 @@ class Model:
         block keeps its wave energy to 0.5 % over 5 periods (18 % lost without), the squeeze
         flow under a heaving block gets w = ds/dt (z + h) / (h - d) (+7 % without), but the
         fixed block's K_r, K_t do not improve (normalised RMS error over the kB scan 8.9 %
-        against 6.3 % without): what is left there is the sigma step at the floe side.
+        against 6.3 % without, both without ``lid_side_pressure``).
         ``drag_roughness``: K_s (m) of the
         log-law drag on the floe bottom (eq 6, eqs 7-9); None: no drag.
         """
@@ -389,6 +393,8 @@ class Model:
                        self.GU, self.GV, self.GW, g.has_y, g.dsig,
                        self.zero2 if src is None else src, self.gamma, dt, g.dx, g.dy,
                        self.g, NG, g.nx, g.ny, Dn, Un, Vn, Wn, self.seff)
+        if lid and self.lid_side_pressure:
+            self._side_pressure(D, hf, Un, Vn, dt)
         if lid:
             self._lid_after_stage(Dn, Un, Vn, Wn, t + dt, dt)
         self._fill(Dn, Un, Vn, Wn, t + dt)
@@ -436,6 +442,45 @@ class Model:
         if periodic:
             edge[:, 0] = edge[:, n] = near[:, 0] | near[:, -1]
         return edge if axis == 0 else edge.T
+
+    def _side_pressure(self, D, hf, Un, Vn, dt):
+        """The hydrostatic push of a floe side on the open column A next to it (face between
+        A and a covered column B, draft step d = hf_A - hf_B of the flux depth ``hf``).
+
+        The flux kernels' well-balanced hydrostatic terms (Ma et al. 2012 eq 8: the face
+        flux g (eta^2 + 2 eta h_f) / 2 with the mean depth h_f of the two columns, and the
+        bed-slope source g eta dh/dx by central differences) spread the step over both
+        columns: linearised, A feels g eta_A (h + d / 2) / 2 through that face, where a
+        vertical wall over the draft gives g eta_A (h + d) / 2 (the mean pressure on the
+        opening h - d, A's own pressure g eta_A on the wall part d). The difference,
+        g eta_A d / 4 (m^3/s^2, the same in every layer as the kernels' hydrostatic flux),
+        is added to A, pushing it away from the floe. The covered side is left as it is: its
+        momentum goes through the lid's projection (adding the mirror term there too
+        over-corrected: K_t -14 % at the fixed block). With it the fixed block's K_r, K_t
+        over the kB scan come within 3.7 % RMS of Mei & Black (6.3 % without), see
+        benchmarks/README_coupled.md."""
+        g = self.grid
+        cov = self.lid_mask != 0
+        for axis in ((0, 1) if g.has_y else (0,)):
+            c = cov if axis == 0 else cov.T
+            hfi = hf[g.interior] if axis == 0 else hf[g.interior].T
+            Di = D[g.interior] if axis == 0 else D[g.interior].T
+            A = Un if axis == 0 else Vn
+            ds = g.dx if axis == 0 else g.dy
+            # faces between interior cells f and f + 1 along the axis
+            for sel, s, ia, ib in ((~c[:, :-1] & c[:, 1:], 1.0, 0, 1),
+                                   (c[:, :-1] & ~c[:, 1:], -1.0, 1, 0)):
+                r, f = np.nonzero(sel)
+                if not r.size:
+                    continue
+                fa, fb = f + ia, f + ib  # A (open) and B (covered) along the axis
+                eta_a = Di[r, fa] - hfi[r, fa]
+                step = hfi[r, fa] - hfi[r, fb]
+                inc = -s * dt * (0.25 * self.g * eta_a * step) / ds
+                if axis == 0:
+                    A[:, r + NG, fa + NG] += inc[None]
+                else:
+                    A[:, fa + NG, r + NG] += inc[None]
 
     def _state_key(self, D):
         if D is self.D:
