@@ -311,20 +311,22 @@ def open_wavelength(open_: h5py.File, t: float, x_range: tuple[float, float]) ->
     return float(2 * np.pi / k[int(np.argmax(s))])
 
 
-def analyse(path: str | Path) -> dict:
-    """Every number of the module docstring for the run pair at ``path`` (the floe run)."""
+def analyse(path: str | Path, interval=None, t_fig: float | None = None) -> dict:
+    """Every number of the module docstring for the run pair at ``path`` (the floe run);
+    ``interval`` (s, s) and ``t_fig`` (s) override the fit interval and the snapshot time of
+    the perturbation (defaults: ``fit_interval``, ``figure_times``)."""
     path = Path(path)
     with h5py.File(path, "r") as floe, h5py.File(open_twin(path), "r") as open_:
         sc = scene_of(floe)
         out = {"scene": sc["scene"]["name"], "status": str(floe.attrs.get("status", "?")),
                "t_end": float(floe_heave(floe)[0][-1])}
-        out["response"] = r = heave_response(floe, open_)
+        out["response"] = r = heave_response(floe, open_, interval)
         t0, t1 = r["interval"]
         T = r["period"]
         out["per_period"] = [(a, heave_response(floe, open_, (a, a + T)))
                              for a in np.arange(t0, t1 - T + 1e-9, T)]
         out["theory"] = lin = linear_theory(sc)
-        t_fig = figure_times(floe)[1]
+        t_fig = figure_times(floe)[1] if t_fig is None else t_fig
         ts, x, y, d = perturbation(floe, open_, t_fig)
         T = out["response"]["period"]
         snaps = floe["wave/snapshots/t"][:]
@@ -419,12 +421,15 @@ def main(argv=None) -> None:  # pragma: no cover - printing entry point
     ap.add_argument("--out", default=str(ROOT / "runs"), help="folder of the runs")
     ap.add_argument("--set", action="append", default=[], help="override for both runs")
     ap.add_argument("--figures", action="store_true", help="draw the figures too")
+    ap.add_argument("--fit", nargs=2, type=float, metavar=("T0", "T1"),
+                    help="fit interval (s) instead of the scene's steady part")
+    ap.add_argument("--time", type=float, help="snapshot time (s) of the perturbation")
     a = ap.parse_args(argv)
     cfg = Path(a.config) if a.config else (SMOKE if a.smoke else FULL)
     path = Path(a.run) if a.run else Path(a.out) / f"{cfg.stem}.h5"
     if not a.no_run and not a.run:
         path = run_pair(cfg, Path(a.out), a.set)
-    res = analyse(path)
+    res = analyse(path, a.fit, a.time)
     print(table(res))
     if a.figures:
         from coupler.report_scenes.single_floe import figures
