@@ -245,7 +245,7 @@ def sloshing_basin(rhie_chow=True):
     b = flume(obj, extra='initial = "standing"\ninitial_amplitude = 0.01\n'
               'initial_wavelength = 6.0', layers=5)
     b.model.lid_rhie_chow = rhie_chow
-    b.model.lid_side_pressure = False  # not energy-neutral: -16 % here with it, see below
+    b.model.lid_side_pressure = False  # not energy-neutral: -8 % here with it, see below
     return b
 
 
@@ -258,7 +258,7 @@ def test_lid_edges_keep_the_sloshing_energy_and_the_columns_on_the_lid():
     edges through the relaxation of the edge columns onto the lid), and the covered columns
     stay on the lid (D = z_b + h to 1e-12 m; a 2.5e-4 m gap without). Without the floe
     side's push on the open column (``lid_side_pressure = False``): with it the basin loses
-    16 % (the push acts on the cell-centred velocity, which is not zero at the wall)."""
+    8 % (the push acts on the cell-centred velocity, which is not zero at the wall)."""
     from wave_solver.nonhydrostatic import diagnostics
     b = sloshing_basin()
     m = b.model
