@@ -5,6 +5,8 @@ nonhydrostatic solver with a fixed-object lid against Mei & Black (1969).
     python benchmarks/coupled_accuracy.py --quick    # 20 and 40 cells per wavelength only
     python benchmarks/coupled_accuracy.py --kb-only --face-fluxes
                                   # kB scan with Model.lid_rhie_chow (face fluxes at the lid)
+    python benchmarks/coupled_accuracy.py --kb-only --periods 32 --analyse 8
+                                  # longer record (the 4-period tail carries a slow beat)
     python benchmarks/coupled_accuracy.py --heave    # 2-D rigid block released 0.05 m above
                                                      # equilibrium, implicit coupling (~4 min)
 
@@ -13,7 +15,7 @@ cells per wavelength and sigma layers. kB scan at 40 cells per wavelength, 5 lay
 Normalised RMS error: sqrt(sum (K - K_analytic)^2 / sum K_analytic^2) over K_r and K_t of
 the kB scan. K_r, K_t: amplitudes at the block faces with the decay of the numerical waves
 fitted (``scatter.py``); "plain": the earlier measurement (real wavenumber, amplitudes over
-the records), printed beside. Last 4 periods of 16 analysed. Wall time: the solver's run
+the records), printed beside. Last 4 periods of 16 analysed (--periods, --analyse). Wall time: the solver's run
 (one thread), this machine.
 """
 from __future__ import annotations
@@ -28,12 +30,13 @@ from wave_solver.nonhydrostatic.scatter import fixed_block_scene_text, run_fixed
 
 
 OPTIONS: dict = {}
+RECORD = {"periods": 16.0, "analyse": 4.0}
 
 
-def one(cpl, layers, width, periods=16.0):
+def one(cpl, layers, width):
     r = run_fixed_block(text=fixed_block_scene_text(cells_per_wavelength=cpl, layers=layers,
-                                                    width=width, periods=periods),
-                        analyse=4.0, model_options=OPTIONS)
+                                                    width=width, periods=RECORD["periods"]),
+                        analyse=RECORD["analyse"], model_options=OPTIONS)
     return r
 
 
@@ -119,7 +122,10 @@ def main(argv=None):
     ap.add_argument("--kb-only", action="store_true", help="only the kB scan")
     ap.add_argument("--face-fluxes", action="store_true",
                     help="Model.lid_rhie_chow = True (projection face fluxes at the lid)")
+    ap.add_argument("--periods", type=float, default=16.0, help="run length (wave periods)")
+    ap.add_argument("--analyse", type=float, default=4.0, help="analysed tail (periods)")
     a = ap.parse_args(argv)
+    RECORD.update(periods=a.periods, analyse=a.analyse)
     if a.heave:
         heave(a.heave)
         return

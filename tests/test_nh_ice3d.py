@@ -122,3 +122,37 @@ def test_heaving_square_in_the_middle_is_symmetric_in_x_and_y():
     assert np.abs(u).max() > 0.1 * scale  # the flow is 3-D
     F = cell_forces(m)
     np.testing.assert_allclose(F[..., 0], F[..., 1].T, atol=1e-9 * np.abs(F[..., 2]).max())
+
+
+def test_ice_fields_slab_at_rest_in_3d():
+    """IceFields of a 0.6 m x 0.6 m slab (z_b = -0.2 m, z_t = 0.02 m) through the backend in
+    the 3-D basin: still water, eta at the ice is the still level, the vertical force returned
+    is 0 (the ice side adds the buoyancy), the edge cells carry the side pressure
+    rho g d^2 / 2 per unit length inwards on all four sides and the total horizontal force is
+    0; the columns are mapped with j nx + i."""
+    from coupler.fields import IceFields
+
+    b = basin()
+    jj, ii = np.meshgrid(np.arange(5, 11), np.arange(5, 11), indexing="ij")
+    cells = (jj * N + ii).ravel()
+    n = cells.size
+    ice = IceFields(cells=cells, z_t=np.full(n, 0.02), z_b=np.full(n, -0.2),
+                    volume=np.full(n, 0.22 * DX * DX), velocity=np.zeros((n, 3)),
+                    acceleration=np.zeros((n, 3)))
+    t = 0.0
+    for _ in range(4):
+        f = b.advance(t, t + 0.05, ice, cells)
+        t += 0.05
+    m = b.model
+    assert (m.lid_mask != 0).sum() == n and np.all(m.lid_mask[5:11, 5:11] != 0)
+    assert np.abs(f.eta).max() < 1e-12
+    assert np.abs(f.force[:, 2]).max() < 1e-9 * RHO * G * 0.2 * DX * DX
+    F = f.force.reshape(6, 6, 3)
+    side = 0.5 * RHO * G * 0.2 ** 2 * DX
+    np.testing.assert_allclose(F[:, 0, 0], side, rtol=1e-12)
+    np.testing.assert_allclose(F[:, -1, 0], -side, rtol=1e-12)
+    np.testing.assert_allclose(F[0, :, 1], side, rtol=1e-12)
+    np.testing.assert_allclose(F[-1, :, 1], -side, rtol=1e-12)
+    assert abs(F[..., 0].sum()) < 1e-9 and abs(F[..., 1].sum()) < 1e-9
+    u, v, w = m.velocities()
+    assert max(np.abs(u).max(), np.abs(v).max(), np.abs(w).max()) < 1e-12
