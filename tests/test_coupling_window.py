@@ -37,3 +37,69 @@ def test_heave_damping_converges_with_the_window(tmp_path):
     short = _first_ratio(tmp_path, 0.1)
     assert long_ < 0.86, long_                  # 1.06 before the fixes, 0.90 with one
     assert abs(long_ - short) < 0.08, (long_, short)   # 0.19 before, measured 0.058
+
+
+def _flume_backend():
+    from coupler.config import scene_from_text
+    from wave_solver.nonhydrostatic.backend import NonhydrostaticWaves
+
+    text = """
+[scene]
+name = "cover"
+duration = 1.0
+[grid]
+nx = 60
+ny = 1
+dx = 0.1
+depth = 1.0
+[time]
+dt_max = 0.02
+[wave]
+backend = "nonhydrostatic"
+[wave.nonhydrostatic]
+layers = 4
+"""
+    b = NonhydrostaticWaves(scene_from_text(text, "<cover test>"))
+    b.initialize()
+    return b
+
+
+def _slab(frac_last, w=0.0):
+    """A slab z_b = -0.3, z_t = 0.03 m over cells 20..29, cell 29 filled to ``frac_last``."""
+    import numpy as np
+
+    from coupler.fields import IceFields
+
+    cells = np.arange(20, 30)
+    vol = np.full(cells.size, 0.33 * 0.1)
+    vol[-1] *= frac_last
+    vel = np.zeros((cells.size, 3))
+    vel[:, 2] = w
+    return IceFields(cells=cells, z_t=np.full(cells.size, 0.03), z_b=np.full(cells.size, -0.3),
+                     volume=vol, velocity=vel, acceleration=np.zeros((cells.size, 3)))
+
+
+def test_implicit_passes_of_a_window_keep_one_covered_set():
+    """Passes of one implicit window (ice_time = t1) whose iterates put an edge cell's ice
+    volume just below and just above half the cell keep the covered set of the ice at t0, so
+    the window's map stays continuous: the two passes' forces differ by little, not by a
+    column's lid switching on (the single-floe stall)."""
+    import numpy as np
+
+    b = _flume_backend()
+    want = np.arange(15, 35)
+    b.advance(0.0, 0.05, _slab(1.0), want)          # the ice at t = 0.05 s: cell 29 covered
+    b.save()
+    f_lo = b.advance(0.05, 0.1, _slab(0.49, w=0.01), want, ice_time=0.1)
+    mask_lo = b.model.lid_mask.copy()
+    b.restore()
+    f_hi = b.advance(0.05, 0.1, _slab(0.51, w=0.01), want, ice_time=0.1)
+    assert np.array_equal(mask_lo, b.model.lid_mask)
+    assert mask_lo[0, 29] != 0
+    scale = np.abs(f_hi.force[:, 2]).max()
+    assert scale > 0
+    assert np.abs(f_hi.force - f_lo.force).max() < 1e-6 * max(scale, 1.0)
+    # the explicit scheme decides the cover from the fields it is given
+    b.restore()
+    b.advance(0.05, 0.1, _slab(0.49), want)
+    assert b.model.lid_mask[0, 29] == 0

@@ -116,6 +116,7 @@ class NonhydrostaticWaves(WaveBackend):
         self._saved = None
         self._sent: dict = {}  # window end time (s) -> WaveFields sent then (see _fields)
         self._ice_at: dict = {}  # window end time (s) -> IceFields received for it (IceLid)
+        self._cover = None  # (window start, covered cells) kept over an implicit window's passes
         self._snap_next = None  # time (s) of the next snapshot; None: no snapshots
 
     # ---- set-up --------------------------------------------------------------------------
@@ -192,7 +193,13 @@ class NonhydrostaticWaves(WaveBackend):
             if ice_time is not None and abs(ice_time - t1) <= 1e-9 * max(1.0, abs(t1)):
                 # implicit iterate (fields of t1): the lid moves at the mean velocity of the ice
                 # handed over at t0 (objects.IceLid)
-                ice_lid = objects.IceLid(m.grid, ice, t0, self._ice_at.get(round(t0, 9)), t1)
+                prev = self._ice_at.get(round(t0, 9))
+                if self._cover is None or self._cover[0] != round(t0, 9):
+                    # one covered set for every pass of the window: that of the ice at t0
+                    # (the first pass's where there is none), objects.IceLid
+                    ref = prev if prev is not None and prev.cells.size else ice
+                    self._cover = (round(t0, 9), ref.cells[ref.covered(m.grid.dx * m.grid.dy)])
+                ice_lid = objects.IceLid(m.grid, ice, t0, prev, t1, cover=self._cover[1])
             else:
                 ice_lid = objects.IceLid(m.grid, ice, t0)
             self._ice = ice

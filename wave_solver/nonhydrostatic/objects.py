@@ -108,17 +108,41 @@ class IceLid:
     negative damping A33 omega^2 (t1 - t0) / 2 (bouncing block smoke, 0.19 s windows: first
     half-cycle ratio 0.90 against 0.73 converged; with the mean velocity 0.80). Cells without
     a value at t0 go back from t1 at their own velocity.
+
+    ``cover``: the covered cells to use (implicit coupling keeps one set for all passes of a
+    window, so that the window's fixed-point map is continuous: a cell whose volume fraction
+    crosses one half between passes would otherwise switch the lid on and off and stall the
+    iteration, as on the drifting single floe, benchmarks/README_single_floe.md). Cells of
+    ``cover`` the iterate has no ice in take ``prev``'s z_b carried to t1 at its velocity.
     """
 
-    def __init__(self, grid, ice, t0, prev=None, t1=None):
+    def __init__(self, grid, ice, t0, prev=None, t1=None, cover=None):
         g = grid
         self.grid = grid
         area = g.dx * g.dy
-        cov = ice.covered(area)
-        self.cells = ice.cells[cov]
-        self.zb0 = ice.z_b[cov].copy()
-        self.vel = ice.velocity[cov].copy()
         self.t0 = float(t0)
+        if cover is None:
+            cov = ice.covered(area)
+            self.cells = ice.cells[cov]
+            self.zb0 = ice.z_b[cov].copy()
+            self.vel = ice.velocity[cov].copy()
+        else:
+            self.cells = np.asarray(cover, dtype=np.int64)
+            self.zb0 = np.zeros(self.cells.size)
+            self.vel = np.zeros((self.cells.size, 3))
+            keep = np.zeros(self.cells.size, dtype=bool)
+            for src, shift in ((prev, True), (ice, False)):  # the iterate's values win
+                if src is None or not src.cells.size:
+                    continue
+                pos = np.minimum(np.searchsorted(src.cells, self.cells), src.cells.size - 1)
+                hit = src.cells[pos] == self.cells
+                v = np.asarray(src.velocity)[pos[hit]]
+                z = np.asarray(src.z_b)[pos[hit]]
+                if shift:
+                    z = z + v[:, 2] * (float(t1) - self.t0)
+                self.zb0[hit], self.vel[hit] = z, v
+                keep |= hit
+            self.cells, self.zb0, self.vel = self.cells[keep], self.zb0[keep], self.vel[keep]
         if t1 is not None:
             dt = float(t1) - self.t0
             w = self.vel[:, 2]
