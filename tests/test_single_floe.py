@@ -182,12 +182,13 @@ def test_smoke_snapshots_have_the_grid_and_times(smoke_pair):
 def test_smoke_heave_ratio_and_lag(smoke_pair):
     """Heave against the floe-free surface at the floe's centre, fitted over 10-15 s.
     Measured at smoke size: surface amplitude 0.19 m (of 0.25: the wave is still growing
-    over the fit and 14 cells per wavelength damp it); ratio 1.19 and 0.93, the floe 0.30 s
-    and 0.28 s (0.06 T) ahead of the surface, with the lid code before and after the
-    lid-edge changes of the same day (the smoke's 4 x 4 covered cells are sensitive to
-    them); full size in benchmarks/README_single_floe.md. Bands: ratio 0.75-1.45 (linear
-    theory 0.97-1.02, +-25 % around the two measurements), lag -0.12 T..0 (twice the
-    measured lead, and not behind the surface)."""
+    over the fit and 14 cells per wavelength damp it); ratio 0.93-1.19 and the floe
+    0.12-0.30 s (0.02-0.06 T) ahead of the surface over the day's lid-code versions and
+    quadrature (0.99 and 0.12 s with 40 points per side and the lid code of 12:20 UTC; the
+    smoke's 4 x 4 covered cells are sensitive to both); full size in
+    benchmarks/README_single_floe.md. Bands: ratio 0.75-1.45 (linear theory 0.97-1.02, +-25 %
+    around the measurements), lag -0.12 T..0 (twice the largest measured lead, and not
+    behind the surface)."""
     res = sf.analyse(smoke_pair)
     r = res["response"]
     assert r["interval"] == (10.0, 15.0)
@@ -223,8 +224,8 @@ def test_smoke_perturbation(smoke_pair):
 def test_smoke_perturbation_wavelength(smoke_pair):
     """Twice the mean zero-crossing spacing of the perturbation along four rays from the
     floe over the last period: within 15 % of the open-water wavelength of linear theory,
-    34.9 m (measured 31.8 and 33.0 m with the two lid-code versions; the smoke flume's walls
-    are 15 m from the floe's centre, so the rays are short)."""
+    34.9 m (measured 31.8-38.7 m over the day's lid-code versions, 37.5 m at 12:20 UTC; the
+    smoke flume's walls are 15 m from the floe's centre, so the rays are short)."""
     res = sf.analyse(smoke_pair)
     pt = res["perturbation"]
     assert pt["ray_gaps"] >= 5
