@@ -230,9 +230,10 @@ def radial_spectrum(x, y, field, centre, r_min: float, r_max: float, k):
     centre (m) explained by a concentric wave of wavenumber k, (a cos k r + b sin k r) /
     sqrt(r) (the far field of waves radiated from a point, amplitude ~ r^-1/2), least squares
     in a, b for each k (rad/m) of ``k``; NaN cells left out. ``field`` may be a stack of
-    snapshots (n, ny, nx): each gets its own a, b and the explained variance is summed. The peak is the radial
-    wavenumber of a concentric pattern (both phases are fitted, so the finite annulus does
-    not bias it the way a one-sided projection exp(-i k r) would)."""
+    snapshots (n, ny, nx): each gets its own a, b and the explained variance is summed.
+    The peak is the radial wavenumber of a concentric pattern (both phases are fitted, so
+    the finite annulus does not bias it the way a one-sided projection exp(-i k r) would;
+    the near field and a still-growing or wall-reflected pattern still do)."""
     X, Y = np.meshgrid(x, y)
     r = np.hypot(X - centre[0], Y - centre[1])
     fields = np.asarray(field, dtype=np.float64)
