@@ -171,7 +171,10 @@ class Model:
                 "lid_head": self.lid_head.copy(), "lid_zb": self.lid_zb.copy(),
                 "P_lid": None if self.P_lid is None else self.P_lid.copy(),
                 "drag_work": self.drag_work,
-                "face_fluxes": copy.deepcopy(self._qf.get("q0"))}
+                "face_fluxes": copy.deepcopy(self._qf.get("q0")),
+                # the pressure solvers' guess histories: a restored window repeats exactly
+                "solver_state": [getattr(sv, "save_state", lambda: None)() if sv is not None
+                                 else None for sv in (self.solver, self.lid_solver)]}
 
     def restore(self, s: dict):
         for k in ("D", "U", "V", "W", "P", "lid_mask", "lid_head", "lid_zb"):
@@ -184,6 +187,9 @@ class Model:
         self.drag_work = float(s.get("drag_work", 0.0))
         self._qf = {} if s.get("face_fluxes") is None else {"q0": copy.deepcopy(
             s["face_fluxes"])}
+        for sv, st in zip((self.solver, self.lid_solver), s.get("solver_state", (None, None))):
+            if sv is not None and hasattr(sv, "restore_state"):
+                sv.restore_state(st)
         self._set_hmod()
 
     # ---- the ice lid -------------------------------------------------------------------------
