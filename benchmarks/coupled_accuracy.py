@@ -7,8 +7,13 @@ nonhydrostatic solver with a fixed-object lid against Mei & Black (1969).
                                   # kB scan with Model.lid_rhie_chow (face fluxes at the lid)
     python benchmarks/coupled_accuracy.py --kb-only --periods 32 --analyse 8
                                   # longer record (the 4-period tail carries a slow beat)
+    python benchmarks/coupled_accuracy.py --kb-only --kb-layers 10
+                                  # kB scan at 10 sigma layers (default 5)
     python benchmarks/coupled_accuracy.py --heave    # 2-D rigid block released 0.05 m above
-                                                     # equilibrium, implicit coupling (~4 min)
+                                                     # equilibrium, implicit coupling (~1 min)
+    python benchmarks/coupled_accuracy.py --bouncing # 3-D bouncing block, small release:
+                                  # period and damping against linear theory by cell size
+                                  # (benchmarks/bouncing_block.py rows(), ~10 min)
 
 T = 2 s in 1 m (kh = 1.205), draft 0.3 m. Resolution scan at B = 1.043 m (kB = 1.257):
 cells per wavelength and sigma layers. kB scan at 40 cells per wavelength, 5 layers.
@@ -124,7 +129,28 @@ def main(argv=None):
                     help="Model.lid_rhie_chow = True (projection face fluxes at the lid)")
     ap.add_argument("--periods", type=float, default=16.0, help="run length (wave periods)")
     ap.add_argument("--analyse", type=float, default=4.0, help="analysed tail (periods)")
+    ap.add_argument("--kb-cells", type=int, default=40, help="cells per wavelength, kB scan")
+    ap.add_argument("--kb-layers", type=int, default=5, help="sigma layers, kB scan")
+    ap.add_argument("--bouncing", action="store_true",
+                    help="the 3-D bouncing block rows (benchmarks/bouncing_block.py)")
     a = ap.parse_args(argv)
+    if a.bouncing:
+        import os
+
+        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+        import bouncing_block
+
+        print("bouncing block, 0.05 m release, against linear theory (Cummins, Yeung 1981)")
+        print("| run | cells | T s | T error | a1/a0 error | a2/a1 error | wall s |")
+        print("|---|---|---|---|---|---|---|")
+        for r in bouncing_block.rows():
+            if "error" in r:
+                print(f"| {r['label']} | {r['error']} |")
+                continue
+            print(f"| {r['label']} | {r['cells']} | {r['period']:.3f} | "
+                  f"{r['period_error']:+.1%} | {r['ratio1_error']:+.1%} | "
+                  f"{r['ratio2_error']:+.1%} | {r['wall']:.0f} |")
+        return
     RECORD.update(periods=a.periods, analyse=a.analyse)
     if a.heave:
         heave(a.heave)
@@ -148,13 +174,13 @@ def main(argv=None):
         sys.stdout.flush()
     if a.quick:
         return
-    print("\nkB scan, 40 cells/L, 5 layers")
+    print(f"\nkB scan, {a.kb_cells} cells/L, {a.kb_layers} layers")
     print("| B m | kB | Kr | Kr analytic | Kt | Kt analytic | Kr^2+Kt^2 | Kr, Kt plain | "
           "wall s |")
     print("|---|---|---|---|---|---|---|---|---|")
     num, nump, den = 0.0, 0.0, 0.0
     for width in (0.5, 1.0, 2.0, 3.0):
-        r = one(40, 5, width)
+        r = one(a.kb_cells, a.kb_layers, width)
         print(f"| {r['B']:.3f} | {r['kB']:.3f} | {r['Kr']:.4f} | {r['Kr_analytic']:.4f} | "
               f"{r['Kt']:.4f} | {r['Kt_analytic']:.4f} | {r['energy']:.3f} | "
               f"{r['Kr_plain']:.4f}, {r['Kt_plain']:.4f} | {r['wall_s']:.1f} |")
