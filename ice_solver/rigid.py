@@ -276,14 +276,31 @@ class RigidIce(IceBackend):
                 f"y = {pts[e, 1]:.6g} m)")
         return cells
 
-    def _forces(self, X, R, P, L, table, s, fwave):
-        """Total force (N) and torque (N m) on each floe at the window fraction s, (nf, 3)."""
+    def _forces(self, X, R, P, L, table, s, fwave, arm=None):
+        """Total force (N) and torque (N m) on each floe at the window fraction s, (nf, 3).
+
+        ``arm`` (Np, 2): the plan position (m) of the cell whose wave force each point
+        carries (its cell centre at the window start). The yaw torque of the wave's horizontal
+        force uses it instead of the point: that force is the pressure on the cell's own faces
+        (``objects.cell_forces``), which do not turn with the floe. At the points, the large
+        opposing still-water side pressures (0.5 rho g d^2 per metre of each face, summing to
+        zero) have a moment arm that turns with the floe, a yaw torque
+        ~ psi sum |x_edge| |F_side| along the yaw psi (no yaw restoring balances it): the free
+        floe of single_floe_waves yawed up exponentially, e-folding in 1.5 s
+        (benchmarks/README_single_floe.md "Drift")."""
         r, pts = self._points(X, R)
         eta = self._eta(pts, table, s)
         fp = fwave.copy()
         fp[:, 2] += buoyancy_force(pts[:, 2], self.ph, self.pvol, eta, self.rho_w, self.g)
         F = self._per_floe(fp)
         T = self._per_floe(_cross(r, fp))
+        if arm is not None:
+            o = self.owner
+            dx = arm[:, 0] - X[o, 0] - r[:, 0]
+            dy = arm[:, 1] - X[o, 1] - r[:, 1]
+            tz = np.zeros_like(fwave)
+            tz[:, 2] = dx * fwave[:, 1] - dy * fwave[:, 0]
+            T += self._per_floe(tz)
         F[:, 2] -= self.mass * self.g
         cl, cq = self.p.damping_linear, self.p.damping_quadratic
         if cl or cq:
@@ -310,11 +327,13 @@ class RigidIce(IceBackend):
             _, pts = self._points(X, R)
             self._cells(pts)
             fwave = share_forces(self.grid, pts[:, 0], pts[:, 1], self.pvol, wave1)
+            arm = np.column_stack(self.grid.centres(self._cells(pts)))
         else:
             fwave = np.zeros((self.rb.shape[0], 3))
+            arm = None
         table = self._eta_table(wave0, wave1)
         self._t_sub = t0
-        F, T = self._forces(X, R, P, L, table, 0.0, fwave)
+        F, T = self._forces(X, R, P, L, table, 0.0, fwave, arm)
         for n in range(nsub):
             frac = (n + 1) / nsub
             self._t_sub = t0 + frac * window
@@ -328,7 +347,7 @@ class RigidIce(IceBackend):
                                        R.transpose(0, 2, 1).reshape(-1, 3)
                                        ).reshape(R.shape).transpose(0, 2, 1)
             R = _rotations(dt * self._omega(Rh, L)) @ R
-            F, T = self._forces(X, R, P, L, table, frac, fwave)
+            F, T = self._forces(X, R, P, L, table, frac, fwave, arm)
             P += 0.5 * dt * F
             L += 0.5 * dt * T
         u, _, vt = np.linalg.svd(R)
