@@ -93,6 +93,16 @@ def model_from_scene(scene) -> Model:
     return m
 
 
+def _this_window(by_time: dict, t0: float, t1: float, value) -> dict:
+    """``by_time`` (window end time -> what was exchanged then) reduced to this window:
+    ``value`` at t1, and the entry of t0 kept, so that a repeated (restored) window
+    [t0, t1] finds the same start."""
+    out = {round(t1, 9): value}
+    if round(t0, 9) in by_time:
+        out[round(t0, 9)] = by_time[round(t0, 9)]
+    return out
+
+
 def _union(a, b):
     """A lid source covering the columns of both ``a`` and ``b`` (b wins where both)."""
     def src(t):
@@ -190,23 +200,20 @@ class NonhydrostaticWaves(WaveBackend):
                 raise SimulationError("nonhydrostatic waves: floating ice needs the "
                                       "non-hydrostatic pressure (wave.nonhydrostatic."
                                       "hydrostatic = true)")
+            k0 = round(t0, 9)
             if ice_time is not None and abs(ice_time - t1) <= 1e-9 * max(1.0, abs(t1)):
                 # implicit iterate (fields of t1): the lid moves at the mean velocity of the ice
                 # handed over at t0 (objects.IceLid)
-                prev = self._ice_at.get(round(t0, 9))
-                if self._cover is None or self._cover[0] != round(t0, 9):
+                prev = self._ice_at.get(k0)
+                if self._cover is None or self._cover[0] != k0:
                     # one covered set for every pass of the window: that of the ice at t0
                     # (the first pass's where there is none), objects.IceLid
                     ref = prev if prev is not None and prev.cells.size else ice
-                    self._cover = (round(t0, 9), ref.cells[ref.covered(m.grid.dx * m.grid.dy)])
+                    self._cover = (k0, ref.cells[ref.covered(m.grid.dx * m.grid.dy)])
                 ice_lid = objects.IceLid(m.grid, ice, t0, prev, t1, cover=self._cover[1])
             else:
                 ice_lid = objects.IceLid(m.grid, ice, t0)
-            self._ice = ice
-            prev = self._ice_at.get(round(t0, 9))
-            self._ice_at = {round(t1, 9): ice}
-            if prev is not None:
-                self._ice_at[round(t0, 9)] = prev
+            self._ice_at = _this_window(self._ice_at, t0, t1, ice)
         if ice_lid is not None or self.object_lid is not None:
             src = self.object_lid
             if ice_lid is not None:
@@ -224,12 +231,8 @@ class NonhydrostaticWaves(WaveBackend):
             return None
         cells = np.asarray(want, dtype=np.int64)
         fields = self._fields(cells, ice, t0, t1)
-        # what the ice side receives as wave1 now is its wave0 in the next window; kept by
-        # the window's end time, so that a repeated (restored) window finds the same entry
-        prev = self._sent.get(round(t0, 9))
-        self._sent = {round(t1, 9): fields}
-        if prev is not None:
-            self._sent[round(t0, 9)] = prev
+        # what the ice side receives as wave1 now is its wave0 in the next window
+        self._sent = _this_window(self._sent, t0, t1, fields)
         return fields
 
     def _fields(self, cells, ice, t0, t1):
