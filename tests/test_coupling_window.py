@@ -15,6 +15,7 @@ import h5py
 import pytest
 
 from coupler.report_scenes.bouncing_block import heave_series, heave_summary
+from test_nh_ice import flume  # the 2-D lid test flume (6 m, 0.1 m cells, 1 m deep)
 
 SCENE = "configs/bouncing_block_rigid_smoke.toml"
 
@@ -39,31 +40,6 @@ def test_heave_damping_converges_with_the_window(tmp_path):
     assert abs(long_ - short) < 0.08, (long_, short)   # 0.19 before, measured 0.058
 
 
-def _flume_backend():
-    from coupler.config import scene_from_text
-    from wave_solver.nonhydrostatic.backend import NonhydrostaticWaves
-
-    text = """
-[scene]
-name = "cover"
-duration = 1.0
-[grid]
-nx = 60
-ny = 1
-dx = 0.1
-depth = 1.0
-[time]
-dt_max = 0.02
-[wave]
-backend = "nonhydrostatic"
-[wave.nonhydrostatic]
-layers = 4
-"""
-    b = NonhydrostaticWaves(scene_from_text(text, "<cover test>"))
-    b.initialize()
-    return b
-
-
 def _slab(frac_last, w=0.0):
     """A slab z_b = -0.3, z_t = 0.03 m over cells 20..29, cell 29 filled to ``frac_last``."""
     import numpy as np
@@ -86,7 +62,7 @@ def test_implicit_passes_of_a_window_keep_one_covered_set():
     column's lid switching on (the single-floe stall)."""
     import numpy as np
 
-    b = _flume_backend()
+    b = flume(layers=4)
     want = np.arange(15, 35)
     b.advance(0.0, 0.05, _slab(1.0), want)          # the ice at t = 0.05 s: cell 29 covered
     b.save()
