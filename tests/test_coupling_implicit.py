@@ -1,7 +1,7 @@
-"""Implicit coupling (coupler.coordinator): the accelerators (IQN-ILS, Aitken, constant) on
+"""Implicit coupling (coupler.implicit): the accelerators (IQN-ILS, Aitken, constant) on
 linear fixed-point problems with a known answer, the window driver (covered cells changing,
-the scaled residual), and the 2-D heaving block in one process (IQN-ILS against Aitken), and
-/coupling/windows of a run through the coordinator."""
+the scaled residual), and the 2-D heaving block in one process (coupler.coordinator.LocalPair:
+IQN-ILS against Aitken), and /coupling/windows of a run through the coordinator."""
 from __future__ import annotations
 
 import sys
@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from coupler.config import CouplingParams, scene_from_text
-from coupler.coordinator import (WAVE_LAYOUT, AitkenRelaxation, ConstantRelaxation, IQNILS,
-                                 InterfaceScales, LocalPair, _qr_filter, implicit_window,
-                                 interface_matrix, make_accelerator)
+from coupler.coordinator import LocalPair
+from coupler.implicit import (WAVE_LAYOUT, AitkenRelaxation, ConstantRelaxation, IQNILS,
+                              InterfaceScales, _qr_filter, implicit_window, interface_matrix,
+                              make_accelerator)
 from coupler.errors import SimulationError
 from coupler.fields import WaveFields
 
@@ -243,7 +244,7 @@ def test_window_driver_on_the_ice_fields():
     """interface "ice": a linear map of the ice fields on 2 cells (18 unknowns, spectral radius
     1.2) started 1 % off its fixed point (volumes and thicknesses stay positive): the driver
     passes wave, then ice, and IQN-ILS reaches the fixed point within 18 + 2 passes."""
-    from coupler.coordinator import ICE_LAYOUT, ice_from_matrix
+    from coupler.implicit import ICE_LAYOUT, ice_from_matrix
 
     n_cells, width = 2, 9
     n = n_cells * width
@@ -275,7 +276,7 @@ def test_window_driver_on_the_ice_fields():
 def test_an_update_without_ice_in_a_cell_sends_open_water_there():
     """A guess row with volume <= 0 or z_t <= z_b (an extrapolating update can make one) is
     left out of the IceFields sent to the wave side."""
-    from coupler.coordinator import ice_from_matrix
+    from coupler.implicit import ice_from_matrix
 
     a = np.array([[0.1, -0.9, 5.0] + [0.0] * 6,      # ice
                   [0.1, -0.9, -1e-3] + [0.0] * 6,    # negative volume
