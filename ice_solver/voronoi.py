@@ -247,27 +247,53 @@ def slab_profile(z, heights, volumes, grid):
 
 
 def element_heights(positions, volumes, diameters, z_bottom: float, thickness: float, *,
-                    start=None, iterations: int = 100, step: float = 0.5, fit: bool = True):
+                    start=None, iterations: int = 100, step: float = 0.5, fit: bool = True,
+                    window: bool = True):
     """Vertical slab height h (m) of each element for buoyancy (see the module docstring).
 
     ``positions`` (N, 3) m, ``volumes`` (N,) m^3 (clipped Voronoi), ``diameters`` (N,) m; the
     solid spans ``z_bottom .. z_bottom + thickness``. ``start`` (N,) m: the first guess (the
     cells' vertical extents z_high - z_low from ``element_volumes(..., extents=True)``; default
-    D). With ``fit=False`` returns the first guess.
+    D). With ``fit=False`` returns the first guess. With ``window=True`` (default) the fitted
+    heights are then made exact on the top window (``top_window_heights``): the slabs' area is
+    the solid's plan area from the window's bottom up to the top face, where the floating water
+    line is; where no exact window can be built the fitted heights are returned.
     """
     z = np.asarray(positions, float)[:, 2] - z_bottom
     vol = np.asarray(volumes, float)
     d = np.asarray(diameters, float)
+    if len(z) != len(vol) or len(z) != len(d):
+        raise ValueError(f"positions, volumes and diameters must have one row per element (got "
+                         f"{len(z)}, {len(vol)}, {len(d)})")
+    if not thickness > 0:
+        raise ValueError(f"thickness must be positive (got {thickness!r} m)")
     lo, hi = 0.4 * d, 3.0 * d
     h = np.clip(np.asarray(start, float), lo, hi) if start is not None else d.copy()
     if not fit:
         return h
-    area = vol.sum() / thickness
+    h = _fit_heights(z, vol, d, thickness, h, lo, hi, np.ones(len(z), bool), iterations, step)
+    if window:
+        out = top_window_heights(z, vol, d, thickness, h, iterations=iterations, step=step)
+        if out is not None:
+            h = out[0]
+    return h
+
+
+def _profile_grid(thickness, d):
     pad = 2 * float(d.max())
     ngrid = max(2001, int(40 * (thickness + 2 * pad) / float(d.min())))
-    grid = np.linspace(-pad, thickness + pad, ngrid)
+    return np.linspace(-pad, thickness + pad, ngrid)
+
+
+def _fit_heights(z, vol, d, thickness, h, lo, hi, free, iterations, step):
+    """Multiplicative gradient steps on J = integral (rho - A_target)^2 dz (module docstring) for
+    the elements ``free`` (bool mask); the others keep their heights. Bounds ``lo``, ``hi`` (m)."""
+    area = vol.sum() / thickness
+    grid = _profile_grid(thickness, d)
+    ngrid = len(grid)
     dz = grid[1] - grid[0]
     target = np.where((grid >= 0) & (grid <= thickness), area, 0.0)
+    h = h.copy()
     for _ in range(iterations):
         e = (slab_profile(z, h, vol, grid) - target) / area
         c = np.concatenate([[0.0], np.cumsum(e) * dz])
@@ -275,8 +301,155 @@ def element_heights(positions, volumes, diameters, z_bottom: float, thickness: f
         b = np.clip(np.searchsorted(grid, z + h / 2), 0, ngrid - 1)
         mean = (c[b] - c[a]) / h
         g = 0.5 * (e[a] + e[b]) - mean
-        h = np.clip(h * np.exp(-step * np.clip(g, -0.5, 0.5)), lo, hi)
+        h = np.where(free, np.clip(h * np.exp(-step * np.clip(g, -0.5, 0.5)), lo, hi), h)
     return h
+
+
+def top_window_heights(z, volumes, diameters, thickness: float, h_fit, *, iterations: int = 100,
+                       step: float = 0.5):
+    """Slab heights whose area profile is exactly the solid's plan area ``A = sum V / t`` on a
+    window ``[a, t]`` below the top face (z measured from the solid's bottom, m), keeping every
+    element's volume; ``(heights, a)`` or None where no such window exists.
+
+    Why: a floating floe's heave stiffness is rho_w g times the slabs' area at the water line
+    (the discrete waterplane), and a box floe of ice floats with the water line a tenth of its
+    thickness below the top face; the least-squares fit of ``element_heights`` reproduces the
+    area profile only to a few per cent there (10 x 10 x 1 m block: 73 to 98 m^2 of 100 m^2 at
+    D = 0.8 to 0.4 m), each slab end inside the window being a step of V_i / h_i in the profile.
+    Construction (our own; slabs centred on the elements, so an element at z_i whose slab ends
+    at the top face has h_i = 2 (t - z_i)):
+
+    1. The covering set C: slabs ending (nearly) at the top face, each reaching down to or
+       below a; the others end at or below a. Elements within ``0.2 D`` above a must be in C,
+       a is the lowest level (starting from the highest element's top-anchored bottom
+       2 z_max - t) where those alone are not already above A; C is completed with the highest
+       other elements whose top-anchored slab is at most 3 D, then single additions, removals
+       and swaps make sum_C V_i / (2 (t - z_i)) as near A as they can.
+    2. The remainder (a fraction of a per cent of A) is taken up by moving the tops to
+       t + u_i, u_i = mu + lambda (1/(t - z_i) - mean), with (mu, lambda) from Newton's method
+       on sum_C w_i = A and sum_C w_i u_i = 0 (w_i = V_i / h_i): the first makes the profile A
+       on [a, min top], the second keeps the volume above any level in the window, hence the
+       floating draft, that of the solid.
+    3. The other elements are refitted (``_fit_heights``) with their tops held at or below a.
+
+    ``volumes`` (N,) m^3, ``diameters`` (N,) m, ``thickness`` t (m), ``h_fit`` (N,) m the fitted
+    heights (the start of step 3 and the answer's heights outside C where nothing changes).
+    """
+    z = np.asarray(z, float)
+    vol = np.asarray(volumes, float)
+    d = np.asarray(diameters, float)
+    t = float(thickness)
+    n = len(z)
+    if n == 0 or np.any(z >= t) or np.any(z <= 0):
+        return None
+    area = vol.sum() / t
+    lo, hi = 0.4 * d, 3.0 * d
+    w0 = vol / (2 * (t - z))               # area of an element's slab ending at the top face
+    eligible = 2 * (t - z) <= hi
+    # 1. the window's bottom a and the covering set
+    movable = z + 0.5 * lo                 # above this an element's slab cannot end below a
+    a = 2 * float(z.max()) - t
+    for cand in np.r_[a, np.sort(movable[movable >= a])]:
+        forced = movable > cand
+        if w0[forced].sum() <= area:
+            a = float(cand)
+            break
+    else:
+        return None
+    forced = movable > a
+    if not np.all(eligible[forced]):
+        return None
+    optional = np.flatnonzero(eligible & ~forced)
+    optional = optional[np.argsort(-z[optional], kind="stable")]
+    inc = np.zeros(n, bool)
+    inc[forced] = True
+    need = area - w0[forced].sum()
+    fill = np.cumsum(w0[optional])
+    k = int(np.searchsorted(fill, need))
+    if k >= len(optional) and (len(optional) == 0 or fill[-1] < need):
+        return None
+    inc[optional[:k + 1]] = True
+    inc = _trim_membership(w0, inc, optional, area)
+    # 2. tops moved by u to make the covering area exactly A with the volume above a kept
+    c = np.flatnonzero(inc)
+    s = 1.0 / (t - z[c])
+    s -= np.average(s, weights=w0[c])
+    u = _top_offsets(z[c], vol[c], s, t, area)
+    if u is None:
+        return None
+    h = np.asarray(h_fit, float).copy()
+    h[c] = 2 * (t + u - z[c])
+    a = max(a, float(np.max(z[c] - h[c] / 2)))  # C's bottoms at or below a
+    # 3. refit the others below a
+    rest = ~inc
+    if np.any(rest):
+        cap = 2 * (a - z[rest])
+        if np.any(cap < lo[rest] - 1e-12):
+            return None
+        hi_r = hi.copy()
+        hi_r[rest] = np.minimum(hi[rest], cap)
+        h[rest] = np.clip(h[rest], lo[rest], hi_r[rest])
+        h = _fit_heights(z, vol, d, t, h, lo, hi_r, rest, iterations, step)
+    return h, a
+
+
+def _trim_membership(w0, inc, optional, area, rounds: int = 8):
+    """Single additions, removals or swaps of ``optional`` elements that bring sum w0[inc]
+    nearer ``area`` (a few rounds, each the best single move)."""
+    inc = inc.copy()
+    for _ in range(rounds):
+        r = w0[inc].sum() - area
+        best, move = abs(r), None
+        ins = optional[inc[optional]]
+        out = optional[~inc[optional]]
+        if len(out):
+            j = out[np.argmin(np.abs(r + w0[out]))]
+            if abs(r + w0[j]) < best:
+                best, move = abs(r + w0[j]), ((), (j,))
+        if len(ins):
+            i = ins[np.argmin(np.abs(r - w0[ins]))]
+            if abs(r - w0[i]) < best:
+                best, move = abs(r - w0[i]), ((i,), ())
+        if len(ins) and len(out):
+            wo = np.sort(w0[out])
+            order = np.argsort(w0[out])
+            want = w0[ins] - r                  # w0[j] that would zero the residual
+            pos = np.clip(np.searchsorted(wo, want), 1, len(wo) - 1)
+            cand = np.where(np.abs(wo[pos - 1] - want) < np.abs(wo[pos] - want), pos - 1, pos)
+            err = np.abs(wo[cand] - want)
+            m = int(np.argmin(err))
+            if err[m] < best:
+                best, move = err[m], ((ins[m],), (out[order[cand[m]]],))
+        if move is None:
+            break
+        inc[list(move[0])] = False
+        inc[list(move[1])] = True
+    return inc
+
+
+def _top_offsets(z, vol, s, t, area, iterations: int = 50):
+    """u = mu + lambda s with sum w = area and sum w u = 0, w = V / (2 (t + u - z)) (Newton on
+    (mu, lambda)); None if it does not converge or a slab would not reach above its centre."""
+    mu = lam = 0.0
+    for _ in range(iterations):
+        u = mu + lam * s
+        half = t + u - z
+        if np.any(half <= 0):
+            return None
+        w = vol / (2 * half)
+        f = np.array([w.sum() - area, np.dot(w, u)])
+        if abs(f[0]) <= 1e-13 * area and abs(f[1]) <= 1e-13 * area * t:
+            return u
+        dw = -w / half
+        g = dw * u + w
+        jac = np.array([[dw.sum(), np.dot(dw, s)], [g.sum(), np.dot(g, s)]])
+        try:
+            dmu, dlam = np.linalg.solve(jac, -f)
+        except np.linalg.LinAlgError:
+            return None
+        mu += dmu
+        lam += dlam
+    return None
 
 
 def equilibrium_shift(positions, volumes, heights, masses, rho_w: float, eta: float = 0.0):
