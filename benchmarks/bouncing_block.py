@@ -58,6 +58,10 @@ SMALL_ROWS = [
      ["grid.nx=60", "grid.ny=60", f"grid.dx={100 / 60!r}", f"grid.dy={100 / 60!r}"]),
     ("1.25 m cells, 5 layers", "configs/bouncing_block_small.toml",
      ["grid.nx=80", "grid.ny=80", "grid.dx=1.25", "grid.dy=1.25"]),
+    ("1 m cells, 5 layers", "configs/bouncing_block_small.toml",
+     ["grid.nx=100", "grid.ny=100", "grid.dx=1.0", "grid.dy=1.0"]),
+    ("0.833 m cells, 5 layers", "configs/bouncing_block_small.toml",
+     ["grid.nx=120", "grid.ny=120", f"grid.dx={100 / 120!r}", f"grid.dy={100 / 120!r}"]),
 ]
 
 #: lammps rows (element size D) of the same scan, 2.5 m cells and 5 layers
@@ -119,9 +123,13 @@ def analyse(path: Path, budget: bool = False) -> dict:
         sc = bb.scene_of(f)
         lin = bb.linear_reference(s["release"], float(s["t"][-1]), s["t"],
                                   depth=sc.get("grid", {}).get("depth", 5.0))["summary"]
+        sq = bb.linear_reference(s["release"], float(s["t"][-1]), s["t"],
+                                 depth=sc.get("grid", {}).get("depth", 5.0),
+                                 square=True)["summary"]
         it = f["coupling/windows/iterations"][:] if "coupling/windows/iterations" in f \
             else np.zeros(1)
-        out = {"run": hs, "linear": lin, "wall": float(f.attrs.get("wall_time_total", np.nan)),
+        out = {"run": hs, "linear": lin, "square": sq,
+               "wall": float(f.attrs.get("wall_time_total", np.nan)),
                "status": str(f.attrs.get("status", "?")), "t_end": float(s["t"][-1]),
                "iterations": float(it.mean()), "iterations_max": int(it.max()),
                "z_eq": s["z_eq"], "backend": sc["ice"]["backend"],
@@ -145,19 +153,23 @@ def _ratio(hs, k):
 
 def table_small(results) -> list[str]:
     lines = ["| run | cells | T s | T linear s | T error | a1/a0 | lin | a2/a1 | lin | "
-             "error a1/a0 | error a2/a1 | iterations | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "error a1/a0 | error a2/a1 | errors vs square: T, a1/a0, a2/a1 | iterations | "
+             "wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, r in results:
         if "error" in r:
             lines.append(f"| {label} | - | {r['error']} |||||||||||")
             continue
-        h, lin = r["run"], r["linear"]
+        h, lin, sq = r["run"], r["linear"], r["square"]
         lines.append(
             f"| {label} | {r['cells']} | {h['period']:.3f} | {lin['period']:.3f} | "
             f"{100 * _err(h['period'], lin['period']):+.1f}% | {_ratio(h, 0):.3f} | "
             f"{_ratio(lin, 0):.3f} | {_ratio(h, 1):.3f} | {_ratio(lin, 1):.3f} | "
             f"{100 * _err(_ratio(h, 0), _ratio(lin, 0)):+.1f}% | "
-            f"{100 * _err(_ratio(h, 1), _ratio(lin, 1)):+.1f}% | {r['iterations']:.1f} | "
+            f"{100 * _err(_ratio(h, 1), _ratio(lin, 1)):+.1f}% | "
+            f"{100 * _err(h['period'], sq['period']):+.1f}%, "
+            f"{100 * _err(_ratio(h, 0), _ratio(sq, 0)):+.1f}%, "
+            f"{100 * _err(_ratio(h, 1), _ratio(sq, 1)):+.1f}% | {r['iterations']:.1f} | "
             f"{r['wall']:.0f} |")
     return lines
 

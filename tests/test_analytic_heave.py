@@ -10,7 +10,8 @@ import scipy.sparse.linalg as spl
 from scipy.special import hankel1
 
 from wave_solver.analytic import single_blas_thread
-from wave_solver.analytic.heave import (added_mass_infinite, bouncing_block_decay,
+from wave_solver.analytic.heave import (SQUARE_A33, SQUARE_B33, added_mass_infinite,
+                                        bouncing_block_decay,
                                         bouncing_block_small, decay_peaks,
                                         equal_area_radius, free_decay, free_decay_series,
                                         frequency_response, heave_coefficients, heave_solution,
@@ -237,6 +238,27 @@ def test_time_and_frequency_domain_decays_agree_when_damping_is_light():
     assert np.all(np.abs(r["peak_ratios"][:3] / f["peak_ratio"] - 1) < 5e-3), r["peak_ratios"]
     with pytest.raises(ValueError, match="duration"):
         bouncing_block_decay(duration=400.0, d_omega=0.02, **kw)
+
+
+def test_shape_correction_scales_reach_the_cummins_decay():
+    """``a33_scale`` multiplies A33(inf), ``b33_scale`` the kernel: with the memory switched
+    off (B33 x 1e-6) the series is the undamped oscillator of mass M + a33_scale A33(inf),
+    period 2 pi sqrt((M + s A_inf) / C) to the trapezoidal rule's accuracy; the square's
+    correction (less added mass, more damping) shortens the period and deepens the decay."""
+    M, C = 92000.0, 1025.0 * 9.81 * 100.0
+    for s in (1.0, 0.8):
+        r = bouncing_block_decay(duration=12.0, a33_scale=s, b33_scale=1e-6)
+        T = 2 * np.pi * np.sqrt((M + r["A_inf"]) / C)
+        assert r["A_inf"] == pytest.approx(s * added_mass_infinite(5.6419, 0.897561, 5.0),
+                                           rel=1e-3)
+        assert np.all(np.abs(r["periods"][:2] / T - 1) < 2e-3), (s, r["periods"], T)
+        assert r["peak_ratios"][0] > 0.99
+    base = bouncing_block_decay(duration=12.0)
+    sq = bouncing_block_decay(duration=12.0, a33_scale=SQUARE_A33, b33_scale=SQUARE_B33)
+    assert sq["periods"][0] < base["periods"][0]
+    assert sq["first_ratio"] < base["first_ratio"]
+    with pytest.raises(ValueError, match="b33_scale"):
+        bouncing_block_decay(b33_scale=0.0)
 
 
 def test_bad_input_names_the_argument():

@@ -149,18 +149,21 @@ def heave_summary(t, a, floor: float = FLOOR) -> dict:
 
 def linear_reference(release: float, duration: float, sample_t=None, side: float = 10.0,
                      thickness: float = 1.0, depth: float = 5.0, rho_ice: float = 920.0,
-                     rho: float = 1025.0, g: float = 9.81) -> dict:
+                     rho: float = 1025.0, g: float = 9.81, square: bool = False) -> dict:
     """Linear theory's free decay (Cummins 1962 with the Yeung 1981 coefficients of the
     equal-area cylinder, ``bouncing_block_decay``) for a release (m) and duration (s); with
     ``sample_t`` (s) its series is also sampled there and summarised by ``heave_summary``.
-    Returns t, a (m) and, when sampled, the summary under "summary"."""
+    Returns t, a (m) and, when sampled, the summary under "summary". ``square``: with the
+    square's shape correction of the coefficients (``heave.SQUARE_A33``, ``SQUARE_B33``)."""
     from wave_solver.analytic import single_blas_thread
-    from wave_solver.analytic.heave import bouncing_block_decay
+    from wave_solver.analytic.heave import SQUARE_A33, SQUARE_B33, bouncing_block_decay
 
     with single_blas_thread():
         r = bouncing_block_decay(z0=1.0, duration=max(duration, 1.0), dt=0.01,
                                  rho_ice=rho_ice, rho=rho, g=g, side=side,
-                                 thickness=thickness, depth=depth)
+                                 thickness=thickness, depth=depth,
+                                 a33_scale=SQUARE_A33 if square else 1.0,
+                                 b33_scale=SQUARE_B33 if square else 1.0)
     out = {"t": r["t"], "a": release * r["z"]}
     if sample_t is not None:
         ts = np.asarray(sample_t, float)

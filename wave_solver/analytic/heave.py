@@ -71,7 +71,7 @@ from wave_solver.analytic.dispersion import depth_modes, gap_overlaps
 __all__ = ["heave_coefficients", "heave_solution", "free_decay", "equal_area_radius",
            "bouncing_block_small", "frequency_response", "added_mass_infinite",
            "kramers_kronig_added_mass", "retardation_kernel", "free_decay_series",
-           "decay_peaks", "bouncing_block_decay"]
+           "decay_peaks", "bouncing_block_decay", "SQUARE_A33", "SQUARE_B33"]
 
 DEFAULT_MODES = 80
 
@@ -353,10 +353,19 @@ def decay_peaks(t: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t[i] + s * (t[1] - t[0]), y1 - 0.25 * (y0 - y2) * s
 
 
+#: the 10 x 10 m square's heave coefficients over the equal-area cylinder's (d = 1 m, h = 5 m;
+#: 3-D finite volumes, square and cylinder on the same grid, the finest of
+#: benchmarks/README_analytic.md's two: A33(inf) x 0.9739, B33 x 1.0438 at 1.68 rad/s; still
+#: moving with refinement by about 1-2 %)
+SQUARE_A33 = 0.974
+SQUARE_B33 = 1.044
+
+
 def bouncing_block_decay(z0: float = 0.05, duration: float = 30.0, dt: float = 0.01,
                          d_omega: float = 0.01, n_modes: int = 40, rho_ice: float = 920.0,
                          rho: float = 1025.0, g: float = 9.81, side: float = 10.0,
-                         thickness: float = 1.0, depth: float = 5.0) -> dict:
+                         thickness: float = 1.0, depth: float = 5.0, a33_scale: float = 1.0,
+                         b33_scale: float = 1.0) -> dict:
     """Time-domain linear-theory free decay of a square ice block (side x side x thickness m,
     default the paper's 10 x 10 x 1 m, as the equal-area cylinder) in depth (m), released
     z0 (m) above equilibrium, simulated for duration (s) with step dt (s); the kernel from B33
@@ -365,7 +374,15 @@ def bouncing_block_decay(z0: float = 0.05, duration: float = 30.0, dt: float = 0
     successive-peak ratios, trough times and values, A_inf (kg), and the release-to-first-peak
     ratio. After about three cycles (amplitude below 1 % of z0) a slow non-oscillating tail
     (B33 ~ omega at low frequency, a finite-depth effect) dominates z, so peaks past the third
-    no longer measure the oscillation's decay."""
+    no longer measure the oscillation's decay.
+
+    ``a33_scale``, ``b33_scale``: factors on the cylinder's A33(inf) and B33(omega) (hence on
+    the retardation kernel), for a shape correction such as the square's against the
+    equal-area cylinder (``SQUARE_A33``, ``SQUARE_B33``: measured with 3-D finite volumes,
+    benchmarks/README_analytic.md)."""
+    if not (a33_scale > 0 and b33_scale > 0):
+        raise ValueError(f"a33_scale and b33_scale must be > 0, got {a33_scale!r}, "
+                         f"{b33_scale!r}")
     if not (duration > 0 and duration < 0.5 * 2.0 * math.pi / d_omega):
         raise ValueError(f"duration must be > 0 s and below half the kernel's period "
                          f"2 pi / d_omega = {2 * math.pi / d_omega:.4g} s, got {duration!r}")
@@ -373,9 +390,9 @@ def bouncing_block_decay(z0: float = 0.05, duration: float = 30.0, dt: float = 0
     d = thickness * rho_ice / rho
     a = equal_area_radius(side, side)
     fr = frequency_response(a, d, depth, rho, g, n_modes, d_omega=d_omega)
-    A_inf = added_mass_infinite(a, d, depth, rho, g, n_modes)
+    A_inf = a33_scale * added_mass_infinite(a, d, depth, rho, g, n_modes)
     t = np.arange(int(round(duration / dt)) + 1) * dt
-    K = retardation_kernel(t, fr["omega"], fr["B33"])
+    K = retardation_kernel(t, fr["omega"], b33_scale * fr["B33"])
     t, z = free_decay_series(mass, rho * g * side * side, A_inf, K, dt, z0)
     tp, zp = decay_peaks(t, z)
     tt, zt = decay_peaks(t, -z)
