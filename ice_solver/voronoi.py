@@ -273,7 +273,9 @@ def element_heights(positions, volumes, diameters, z_bottom: float, thickness: f
         return h
     h = _fit_heights(z, vol, d, thickness, h, lo, hi, np.ones(len(z), bool), iterations, step)
     if window:
-        out = top_window_heights(z, vol, d, thickness, h, iterations=iterations, step=step)
+        xy = np.asarray(positions, float)[:, :2]
+        out = top_window_heights(z, vol, d, thickness, h, xy=xy, iterations=iterations,
+                                 step=step)
         if out is not None:
             h = out[0]
     return h
@@ -305,8 +307,8 @@ def _fit_heights(z, vol, d, thickness, h, lo, hi, free, iterations, step):
     return h
 
 
-def top_window_heights(z, volumes, diameters, thickness: float, h_fit, *, iterations: int = 100,
-                       step: float = 0.5):
+def top_window_heights(z, volumes, diameters, thickness: float, h_fit, *, xy=None,
+                       iterations: int = 100, step: float = 0.5):
     """Slab heights whose area profile is exactly the solid's plan area ``A = sum V / t`` on a
     window ``[a, t]`` below the top face (z measured from the solid's bottom, m), keeping every
     element's volume; ``(heights, a)`` or None where no such window exists.
@@ -338,6 +340,7 @@ def top_window_heights(z, volumes, diameters, thickness: float, h_fit, *, iterat
     z = np.asarray(z, float)
     vol = np.asarray(volumes, float)
     d = np.asarray(diameters, float)
+    xy = None if xy is None else np.asarray(xy, float)
     t = float(thickness)
     n = len(z)
     if n == 0 or np.any(z >= t) or np.any(z <= 0):
@@ -346,37 +349,30 @@ def top_window_heights(z, volumes, diameters, thickness: float, h_fit, *, iterat
     lo, hi = 0.4 * d, 3.0 * d
     w0 = vol / (2 * (t - z))               # area of an element's slab ending at the top face
     eligible = 2 * (t - z) <= hi
-    # 1. the window's bottom a and the covering set
+    rel = None if xy is None else (xy - np.average(xy, axis=0, weights=vol)) / math.sqrt(area)
+    # 1. the window's bottom a: the lowest level where the elements that must cover it are
+    # not already above A, then a few higher levels while the tops' spread is above 0.1 % t
     movable = z + 0.5 * lo                 # above this an element's slab cannot end below a
-    a = 2 * float(z.max()) - t
-    for cand in np.r_[a, np.sort(movable[movable >= a])]:
-        forced = movable > cand
-        if w0[forced].sum() <= area:
-            a = float(cand)
+    a0 = 2 * float(z.max()) - t
+    for cand in np.r_[a0, np.sort(movable[movable >= a0])]:
+        if w0[movable > cand].sum() <= area:
+            a0 = float(cand)
             break
     else:
         return None
-    forced = movable > a
-    if not np.all(eligible[forced]):
+    best = None
+    for a in a0 + t * np.array([0.0, 0.05, 0.1, 0.15, 0.2]):
+        if a > max(a0, 0.75 * t):
+            break
+        got = _covering(z, vol, w0, t, area, a, movable > a, eligible, rel)
+        if got is not None and (best is None or got[2] < best[2]):
+            best = got
+        if best is not None and best[2] <= 1e-3 * t:
+            break
+    if best is None:
         return None
-    optional = np.flatnonzero(eligible & ~forced)
-    optional = optional[np.argsort(-z[optional], kind="stable")]
-    inc = np.zeros(n, bool)
-    inc[forced] = True
-    need = area - w0[forced].sum()
-    fill = np.cumsum(w0[optional])
-    k = int(np.searchsorted(fill, need))
-    if k >= len(optional) and (len(optional) == 0 or fill[-1] < need):
-        return None
-    inc[optional[:k + 1]] = True
-    inc = _trim_membership(w0, inc, optional, area)
-    # 2. tops moved by u to make the covering area exactly A with the volume above a kept
+    inc, a, _, u = best
     c = np.flatnonzero(inc)
-    s = 1.0 / (t - z[c])
-    s -= np.average(s, weights=w0[c])
-    u = _top_offsets(z[c], vol[c], s, t, area)
-    if u is None:
-        return None
     h = np.asarray(h_fit, float).copy()
     h[c] = 2 * (t + u - z[c])
     a = max(a, float(np.max(z[c] - h[c] / 2)))  # C's bottoms at or below a
@@ -393,33 +389,59 @@ def top_window_heights(z, volumes, diameters, thickness: float, h_fit, *, iterat
     return h, a
 
 
-def _trim_membership(w0, inc, optional, area, rounds: int = 8):
-    """Single additions, removals or swaps of ``optional`` elements that bring sum w0[inc]
-    nearer ``area`` (a few rounds, each the best single move)."""
+def _covering(z, vol, w0, t, area, a, forced, eligible, rel):
+    """Steps 1-2 of ``top_window_heights`` for a window bottom ``a``: (covering mask, a, spread
+    of the tops max |u| in m, u of the covering elements) or None."""
+    if not np.all(eligible[forced]):
+        return None
+    optional = np.flatnonzero(eligible & ~forced)
+    optional = optional[np.argsort(-z[optional], kind="stable")]
+    inc = forced.copy()
+    need = area - w0[forced].sum()
+    fill = np.cumsum(w0[optional])
+    if len(optional) == 0 or fill[-1] < need:
+        return None
+    inc[optional[:int(np.searchsorted(fill, need)) + 1]] = True
+    inc = _trim_membership(w0, inc, optional, area, rel)
+    c = np.flatnonzero(inc)
+    u = _top_offsets(z[c], vol[c], t, area, None if rel is None else rel[c])
+    if u is None:
+        return None
+    return inc, a, float(np.max(np.abs(u))), u
+
+
+def _trim_membership(w0, inc, optional, area, q=None, rounds: int = 60, chunk: int = 256):
+    """Single additions, removals or swaps of ``optional`` elements that bring the covering
+    set's area sum w0[inc] nearer ``area`` and, given ``q`` (N, k) plan coordinates (relative to
+    the mass centre, scaled by the floe's size), its first moments sum w0 q nearer 0: each
+    round the best single move on the squared residual, at most ``rounds`` rounds."""
     inc = inc.copy()
+    a = (w0 / area)[:, None] * (np.ones((len(w0), 1)) if q is None
+                                else np.column_stack([np.ones(len(w0)), q]))
+    target = np.zeros(a.shape[1])
+    target[0] = 1.0
     for _ in range(rounds):
-        r = w0[inc].sum() - area
-        best, move = abs(r), None
+        r = a[inc].sum(0) - target
+        best, move = float(r @ r), None
         ins = optional[inc[optional]]
         out = optional[~inc[optional]]
         if len(out):
-            j = out[np.argmin(np.abs(r + w0[out]))]
-            if abs(r + w0[j]) < best:
-                best, move = abs(r + w0[j]), ((), (j,))
+            e = np.sum((r + a[out]) ** 2, axis=1)
+            m = int(np.argmin(e))
+            if e[m] < best:
+                best, move = float(e[m]), ((), (out[m],))
         if len(ins):
-            i = ins[np.argmin(np.abs(r - w0[ins]))]
-            if abs(r - w0[i]) < best:
-                best, move = abs(r - w0[i]), ((i,), ())
-        if len(ins) and len(out):
-            wo = np.sort(w0[out])
-            order = np.argsort(w0[out])
-            want = w0[ins] - r                  # w0[j] that would zero the residual
-            pos = np.clip(np.searchsorted(wo, want), 1, len(wo) - 1)
-            cand = np.where(np.abs(wo[pos - 1] - want) < np.abs(wo[pos] - want), pos - 1, pos)
-            err = np.abs(wo[cand] - want)
-            m = int(np.argmin(err))
-            if err[m] < best:
-                best, move = err[m], ((ins[m],), (out[order[cand[m]]],))
+            e = np.sum((r - a[ins]) ** 2, axis=1)
+            m = int(np.argmin(e))
+            if e[m] < best:
+                best, move = float(e[m]), ((ins[m],), ())
+        for k0 in range(0, len(ins) if len(out) else 0, chunk):
+            blk = ins[k0:k0 + chunk]
+            e = np.sum((r[None, None, :] - a[blk][:, None, :] + a[out][None, :, :]) ** 2,
+                       axis=2)
+            m = np.unravel_index(int(np.argmin(e)), e.shape)
+            if e[m] < best:
+                best, move = float(e[m]), ((blk[m[0]],), (out[m[1]],))
         if move is None:
             break
         inc[list(move[0])] = False
@@ -427,28 +449,31 @@ def _trim_membership(w0, inc, optional, area, rounds: int = 8):
     return inc
 
 
-def _top_offsets(z, vol, s, t, area, iterations: int = 50):
-    """u = mu + lambda s with sum w = area and sum w u = 0, w = V / (2 (t + u - z)) (Newton on
-    (mu, lambda)); None if it does not converge or a slab would not reach above its centre."""
-    mu = lam = 0.0
+def _top_offsets(z, vol, t, area, xy=None, iterations: int = 60):
+    """Top offsets u (m) of the covering slabs, w = V / (2 (t + u - z)), with sum w = area,
+    sum w u = 0 and, given plan positions ``xy`` (relative to the floe's mass centre, in units
+    of sqrt(area)), also
+    sum w xy = 0 and sum w u xy = 0 (waterplane centroid and dry volume's centroid over the mass
+    centre: no heeling moment at rest, no pitch from heave). Minimum-norm Newton steps
+    u += -J^T (J J^T)^-1 g on the scaled constraints g; None if it does not converge or a slab
+    would not reach above its centre."""
+    rows = [np.ones_like(z)]
+    if xy is not None:
+        rows += [xy[:, 0], xy[:, 1]]
+    q = np.array(rows)                              # (k, n) plan weights of the constraints
+    u = np.zeros_like(z)
     for _ in range(iterations):
-        u = mu + lam * s
         half = t + u - z
         if np.any(half <= 0):
             return None
         w = vol / (2 * half)
-        f = np.array([w.sum() - area, np.dot(w, u)])
-        if abs(f[0]) <= 1e-13 * area and abs(f[1]) <= 1e-13 * area * t:
-            return u
         dw = -w / half
-        g = dw * u + w
-        jac = np.array([[dw.sum(), np.dot(dw, s)], [g.sum(), np.dot(g, s)]])
-        try:
-            dmu, dlam = np.linalg.solve(jac, -f)
-        except np.linalg.LinAlgError:
-            return None
-        mu += dmu
-        lam += dlam
+        g = np.r_[q @ w - np.r_[area, np.zeros(len(q) - 1)], q @ (w * u) / t] / area
+        if np.max(np.abs(g)) <= 1e-13:
+            return u
+        jac = np.vstack([q * dw, q * (dw * u + w) / t]) / area
+        step = np.linalg.lstsq(jac @ jac.T, g, rcond=None)[0]
+        u = u - jac.T @ step
     return None
 
 
