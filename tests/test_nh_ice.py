@@ -92,6 +92,22 @@ draft = 0.3
 """
 
 
+def test_finish_reports_the_lid_pressure_solve():
+    """With a lid every stage's projection is the lid solver's: finish() reports its solves and
+    iterations (poisson_lid_*) beside the open-water solver's, which then made none."""
+    b = flume(FIXED)
+    t = 0.0
+    while t < 0.2 - 1e-12:
+        b.advance(t, t + 0.05, None, None)
+        t += 0.05
+    attrs, _ = b.finish()
+    m = b.model
+    assert attrs["poisson_lid_solves"] == m.lid_solver.solves
+    assert attrs["poisson_lid_solves"] >= 2 * m.steps  # RK2: one projection per stage
+    assert attrs["poisson_lid_method"] == m.lid_solver.method
+    assert attrs.get("poisson_solves", 0) == 0
+
+
 def test_fixed_block_at_rest_holds_the_hydrostatic_lid_pressure():
     """Still water under a fixed block of draft 0.3 m: nothing moves, the lid pressure is
     rho g d, the vertical force per cell rho g d dx dy and each wall carries rho g d^2 / 2

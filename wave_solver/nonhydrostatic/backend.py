@@ -376,4 +376,8 @@ class NonhydrostaticWaves(WaveBackend):
         if m.solver is not None:
             for k, v in m.solver.stats().items():
                 attrs[f"poisson_{k}"] = v
+        if m.lid_solver is not None:  # the pressure solve with the ice lid (nz + 1 levels)
+            attrs["poisson_lid_method"] = m.lid_solver.method
+            for k, v in m.lid_solver.stats().items():
+                attrs[f"poisson_lid_{k}"] = v
         return attrs, {}
