@@ -5,7 +5,10 @@ A floe (``coupler.config.FloeParams``) becomes a random close packing of nearly 
 clipped to the floe's solid (``voronoi.py``), its mass ``rho_i * V`` (so the floe has the mass of
 solid ice of its bulk volume; elements whose clipped cell is a sliver below ``MIN_CELL_VOLUME *
 D^3`` are removed first), and its buoyancy slab height ``h`` is fitted so that the floe's
-slabs reproduce the solid's volume per unit height. The floe is placed at its still-water
+slabs reproduce the solid's volume per unit height, exactly on a window below the top face that
+holds the floating water line (``voronoi.element_heights``: the floe floats at the solid's draft
+with the solid's waterplane area; ``python -m ice_solver.floes`` prints the figures for the
+paper's block, ``waterplane_table``). The floe is placed at its still-water
 equilibrium: the water surface is z = 0, the solid's bottom at ``z = -thickness * rho_i / rho_w``,
 then raised by ``floe.offset_z`` (m).
 
@@ -230,3 +233,44 @@ def build_all(scene, diameter: float, spread: float = 0.05, seed: int = 0) -> El
         sets.append(s)
     return ElementSet.concatenate(sets)
 
+
+
+def waterplane_table(diameters=(0.8, 0.65, 0.5, 0.4), spread: float = 0.05, seed: int = 1,
+                     rho_i: float = 920.0, rho_w: float = 1025.0, g: float = 9.81) -> list[dict]:
+    """The buoyancy slabs of the paper's 10 x 10 x 1 m block (packed as the `lammps` backend
+    packs it) with the least-squares fit alone (``window=False``) and with the exact top window,
+    per element size D (m): ``voronoi.slab_errors`` at each set's floating equilibrium, the
+    draft error (m) and the discrete heave period 2 pi sqrt(M / (rho_w g C)) (s), C = rho_w g
+    times the waterplane (what the backend's static ``/ice/floes/heave_period`` computes)."""
+    from coupler.config import FloeParams  # noqa: PLC0415
+
+    f = FloeParams(shape="box", center=[0.0, 0.0], length=10.0, width=10.0, thickness=1.0)
+    rows = []
+    for d in diameters:
+        es = build_floe(f, d, spread, seed, rho_i, rho_w)
+        zb = -f.thickness * rho_i / rho_w
+        _, zlo, zhi = voronoi.element_volumes(es.positions, f, zb, diameter=d, extents=True)
+        old = voronoi.element_heights(es.positions, es.volumes, es.diameters, zb, f.thickness,
+                                      start=zhi - zlo, window=False)
+        for name, h in (("fit", old), ("window", es.heights)):
+            s = voronoi.equilibrium_shift(es.positions, es.volumes, h, es.masses, rho_w)
+            draft = -(zb + s)                    # the solid's bottom below the water line
+            r = voronoi.slab_errors(es.positions[:, 2] - zb, h, es.volumes, f.thickness, draft)
+            r.update(D=d, heights=name, elements=len(es),
+                     draft_error=float(draft - f.thickness * rho_i / rho_w),
+                     period=2 * math.pi * math.sqrt(es.masses.sum() / (rho_w * g
+                                                                       * r["waterplane"])))
+            rows.append(r)
+    return rows
+
+
+if __name__ == "__main__":  # python -m ice_solver.floes: the table of benchmarks/README_ice.md
+    print("| D m | elements | heights | waterplane m^2 | discrete period s | draft error mm | "
+          "exact window m above bottom | L1 misplaced volume | max buoyancy error |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in waterplane_table():
+        lo, hi = r["window"]
+        win = f"{lo:.3f}-{hi:.3f}" if hi > lo else "none"
+        print(f"| {r['D']} | {r['elements']} | {r['heights']} | {r['waterplane']:.3f} | "
+              f"{r['period']:.4f} | {1000 * r['draft_error']:+.2f} | {win} | "
+              f"{100 * r['l1']:.2f} % | {100 * r['volume_error']:.2f} % |")

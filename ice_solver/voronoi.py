@@ -30,13 +30,34 @@ the solid: then the floe floats at the solid-ice draft and has the solid's water
 stiffness). A wall-bounded random packing is layered near its faces, and no single rule (h = D,
 h = the cell's vertical extent) gives both (measured: h = D floats 1.3 % of the thickness high
 with 96 % of the waterplane area; h = cell extent 0.5 % high with 85 %). So the heights are
-fitted: starting from the cell's vertical extent z_high - z_low, each ``h_i`` takes multiplicative
-gradient steps on ``J = integral (rho - A_target)^2 dz``, whose derivative in ``h_i`` is
-``2 V_i / h_i * (e(z_i + h_i/2)/2 + e(z_i - h_i/2)/2 - mean of e over the slab)`` with
-``e = rho - A_target``: 100 steps of ``h_i *= exp(-0.5 clip(g_i / A, -0.5, 0.5))``, h clamped to
-``[0.4, 3] D_i``. Measured (6 x 6 x 1 m, D = 0.25 m and 4 x 4 x 0.5 m, D = 0.125 m): the draft
-within 0.25 % of the thickness, rho/A between 0.95 and 1.02 through the thickness; floes two
-elements thick keep 95 % of the waterplane area, one element thick only about 76 %.
+fitted, in two steps.
+
+1. Least squares (``_fit_heights``): starting from the cell's vertical extent z_high - z_low,
+   each ``h_i`` takes multiplicative gradient steps on ``J = integral (rho - A_target)^2 dz``,
+   whose derivative in ``h_i`` is ``2 V_i / h_i * (e(z_i + h_i/2)/2 + e(z_i - h_i/2)/2 - mean
+   of e over the slab)`` with ``e = rho - A_target``: 100 steps of ``h_i *= exp(-0.5 clip(g_i /
+   A, -0.5, 0.5))``, h clamped to ``[0.4, 3] D_i``. This reproduces the profile on average
+   only: every slab end is a step of V_i / h_i in rho, and the steps do not cancel at any given
+   level. Measured on the paper's 10 x 10 x 1 m block (``python -m ice_solver.floes``): the
+   waterplane at the floating draft is 73.2, 75.1, 97.9, 93.1 m^2 of 100 m^2 at D = 0.8, 0.65,
+   0.5, 0.4 m (discrete heave periods 2.222, 2.194, 1.921, 1.970 s against 1.9005 s), the
+   draft off by up to 36 mm.
+2. The top window (``top_window_heights``): a floe of ice floats with its water line a tenth
+   of its thickness below the top face, so the slabs of a covering set end at the top face and
+   reach below a level a, all others end below a; the covering set's area is made exactly A
+   and its plan moments zero (about the mass centre: no heeling moment at rest, no pitch from
+   heave) by its choice and by small offsets of its tops (Newton, minimum norm; the volume
+   above every level of the window kept, so the draft is the solid's). The profile is then A
+   to round-off from a up to within a few mm of the top face: a = 0.59, 0.65, 0.53, 0.62 m
+   for the block at D = 0.8, 0.65, 0.5, 0.4 m, waterplane 100.000 m^2, draft exact, discrete
+   period 1.9005 s. The price is paid below a: a slab centred on a low element that reaches
+   the top face reaches as far below the bottom face, so the buoyancy of a floe lifted nearly
+   out of the water is off by up to 1.3 % (D = 0.5 m; 1.1 % before) and 7.5 % (D = 0.8 m;
+   4.4 % before) of its full buoyancy, while the misplaced volume (L1) goes from 6.1 to 4.5 %
+   (D = 0.5 m) and from 22.7 to 24.0 % (D = 0.8 m). Where no window can be built (no set of
+   slabs of at most 3 D reaching the top face has area A) the least-squares heights stay. A
+   floe one element thick (2 x 2 x 0.3 m at D = 0.25 m) had 78 % of its waterplane, now 100 %.
+
 All lengths m, volumes m^3.
 """
 from __future__ import annotations
@@ -246,6 +267,47 @@ def slab_profile(z, heights, volumes, grid):
     return np.cumsum(np.bincount(a, w, n + 1) - np.bincount(b, w, n + 1))[:n]
 
 
+def slab_errors(z, heights, volumes, thickness: float, waterline: float) -> dict:
+    """How well slabs reproduce a vertical prism of thickness t and plan area A = sum V / t.
+
+    ``z`` (N,) element heights above the solid's bottom (m), ``heights`` (N,) m, ``volumes``
+    (N,) m^3, ``waterline`` (m above the bottom, e.g. the floating draft). Returns
+    ``waterplane`` (m^2, sum V / h over the slabs that the water line cuts: the heave stiffness
+    over rho_w g), ``window`` (lo, hi) (m, the levels around the water line between which the
+    slabs' area is A to 1e-9), ``l1`` (integral |rho - A 1[0, t]| dz / V: the share of the
+    volume put at wrong heights, twice counted) and ``volume_error`` (max over water lines
+    eta of |sum V f_sub(eta) - A clip(eta, 0, t)| / V: the largest buoyancy error as a share
+    of the full buoyancy)."""
+    z = np.asarray(z, float)
+    h = np.asarray(heights, float)
+    vol = np.asarray(volumes, float)
+    t = float(thickness)
+    area = vol.sum() / t
+    cut = (z - h / 2 < waterline) & (z + h / 2 > waterline)
+    ends = np.unique(np.r_[z - h / 2, z + h / 2, 0.0, t])
+    # the profile is constant between consecutive slab ends: evaluate it at the midpoints
+    mid = 0.5 * (ends[1:] + ends[:-1])
+    rho = slab_profile(z, h, vol, mid)
+    target = np.where((mid > 0) & (mid < t), area, 0.0)
+    l1 = float(np.sum(np.abs(rho - target) * np.diff(ends))) / vol.sum()
+    # the submerged volume is piecewise linear: its error is largest at a slab end or a face
+    sub = np.r_[0.0, np.cumsum(rho * np.diff(ends))]
+    verr = float(np.max(np.abs(sub - area * np.clip(ends, 0.0, t)))) / vol.sum()
+    good = np.abs(rho / area - 1) <= 1e-9
+    k = int(np.clip(np.searchsorted(ends, waterline) - 1, 0, len(mid) - 1))
+    lo_k = hi_k = k
+    if good[k]:
+        while lo_k > 0 and good[lo_k - 1]:
+            lo_k -= 1
+        while hi_k < len(mid) - 1 and good[hi_k + 1]:
+            hi_k += 1
+        window = (float(ends[lo_k]), float(ends[hi_k + 1]))
+    else:
+        window = (float(waterline), float(waterline))
+    return {"waterplane": float(np.sum(vol[cut] / h[cut])), "window": window, "l1": l1,
+            "volume_error": verr}
+
+
 def element_heights(positions, volumes, diameters, z_bottom: float, thickness: float, *,
                     start=None, iterations: int = 100, step: float = 0.5, fit: bool = True,
                     window: bool = True):
@@ -319,23 +381,30 @@ def top_window_heights(z, volumes, diameters, thickness: float, h_fit, *, xy=Non
     area profile only to a few per cent there (10 x 10 x 1 m block: 73 to 98 m^2 of 100 m^2 at
     D = 0.8 to 0.4 m), each slab end inside the window being a step of V_i / h_i in the profile.
     Construction (our own; slabs centred on the elements, so an element at z_i whose slab ends
-    at the top face has h_i = 2 (t - z_i)):
+    at the top face has h_i = 2 (t - z_i) and area w0_i = V_i / h_i):
 
     1. The covering set C: slabs ending (nearly) at the top face, each reaching down to or
-       below a; the others end at or below a. Elements within ``0.2 D`` above a must be in C,
-       a is the lowest level (starting from the highest element's top-anchored bottom
-       2 z_max - t) where those alone are not already above A; C is completed with the highest
-       other elements whose top-anchored slab is at most 3 D, then single additions, removals
-       and swaps make sum_C V_i / (2 (t - z_i)) as near A as they can.
-    2. The remainder (a fraction of a per cent of A) is taken up by moving the tops to
-       t + u_i, u_i = mu + lambda (1/(t - z_i) - mean), with (mu, lambda) from Newton's method
-       on sum_C w_i = A and sum_C w_i u_i = 0 (w_i = V_i / h_i): the first makes the profile A
-       on [a, min top], the second keeps the volume above any level in the window, hence the
-       floating draft, that of the solid.
+       below a; the others end at or below a. Elements within ``0.2 D`` above a must be in C
+       (a shorter slab than 0.4 D is not allowed); a starts at the lowest level where those
+       alone are not already above A (at least the highest element's top-anchored bottom
+       2 z_max - t), and is raised by 0.05 t at a time (up to 0.2 t, not above 0.75 t) while
+       the tops' spread of step 2 exceeds 0.1 % of t. C is completed with the highest other
+       elements whose top-anchored slab is at most 3 D, then single additions, removals and
+       swaps (``_trim_membership``) bring sum_C w0 near A and sum_C w0 (x, y) near 0 (x, y
+       from the mass centre).
+    2. The rest is taken up by moving the tops to t + u_i (``_top_offsets``: minimum-norm
+       Newton steps) so that sum_C w_i = A (the profile is A on [a, min top]), sum_C w_i u_i
+       = 0 (the volume above every level of the window, hence the floating draft, is the
+       solid's), sum_C w_i (x_i, y_i) = 0 and sum_C w_i u_i (x_i, y_i) = 0 (the waterplane's
+       and the dry volume's centroids over the mass centre: no heeling moment at any water
+       line in the window; without them the window heights of a 1 x 1 x 1 m cube at D = 0.25
+       m, whose metacentric height is 4 cm, heel it by 62 mrad at rest, the least-squares
+       heights by 27 mrad; with them by 0).
     3. The other elements are refitted (``_fit_heights``) with their tops held at or below a.
 
     ``volumes`` (N,) m^3, ``diameters`` (N,) m, ``thickness`` t (m), ``h_fit`` (N,) m the fitted
-    heights (the start of step 3 and the answer's heights outside C where nothing changes).
+    heights (the start of step 3), ``xy`` (N, 2) m the plan positions (without them the plan
+    moments are not balanced).
     """
     z = np.asarray(z, float)
     vol = np.asarray(volumes, float)

@@ -46,7 +46,9 @@ def test_draft_is_solid_ice_draft(name, request):
     es = request.getfixturevalue(name)
     t = es.floe_thickness[0]
     want = t * RHO_I / RHO_W  # 0.898 m for the 1 m block
-    assert abs(draft_of(es) - want) < 0.01 * t
+    # exact since the slab heights' top window (ice_solver.voronoi; the least-squares heights
+    # alone: 1.4 mm off for the block, 1.0 mm for the thin floe)
+    assert abs(draft_of(es) - want) < 1e-9 * t
 
 
 def test_block_mass_volume_and_waterplane(block):
@@ -57,7 +59,7 @@ def test_block_mass_volume_and_waterplane(block):
     # waterplane area of the slabs at the still-water line (z = 0): the heave stiffness
     z, h = es.positions[:, 2], es.heights
     cut = (z - h / 2 < 0) & (z + h / 2 > 0)
-    assert np.sum(es.volumes[cut] / h[cut]) == pytest.approx(100.0, rel=0.05)
+    assert np.sum(es.volumes[cut] / h[cut]) == pytest.approx(100.0, rel=1e-9)  # 100.53 before
 
 
 def test_sphere_volumes_float_wrong(block):
@@ -100,7 +102,7 @@ def test_voronoi_of_a_lattice_is_exact():
 def test_other_shapes_mass_draft_and_min_cell(f):
     es = floes.build_floe(f, 0.125, 0.05, 1, RHO_I, RHO_W)
     assert es.volumes.sum() == pytest.approx(es.floe_volume[0], rel=5e-3)
-    assert abs(draft_of(es) - 0.5 * RHO_I / RHO_W) < 0.01 * 0.5
+    assert abs(draft_of(es) - 0.5 * RHO_I / RHO_W) < 1e-9 * 0.5
     assert es.volumes.min() >= floes.MIN_CELL_VOLUME * 0.125 ** 3
     assert np.all(np.isfinite(es.heights)) and es.heights.min() > 0
 
@@ -182,8 +184,8 @@ def test_too_thin_floe_is_refused():
 
 def test_shared_buoyancy_balances_weight_and_heave_stiffness(block):
     """With ice_solver.buoyancy (the convention the ice backends use), the built block is in
-    balance to within the force of a 1 %-of-thickness draft error, and its heave stiffness
-    dF/dz at rest is the solid's rho_w g A within 5 %."""
+    balance (to round-off) and its heave stiffness dF/dz at rest is the solid's rho_w g A
+    (to 1e-9; within 5 % and 1 % of the draft before the slab heights' top window)."""
     from ice_solver.buoyancy import buoyancy_force
 
     g = 9.81
@@ -191,8 +193,8 @@ def test_shared_buoyancy_balances_weight_and_heave_stiffness(block):
     z, h = es.positions[:, 2], es.heights
     net = buoyancy_force(z, h, es.volumes, 0.0, RHO_W, g).sum() - es.masses.sum() * g
     k_solid = RHO_W * g * 100.0
-    assert abs(net) < k_solid * 0.01 * 1.0
+    assert abs(net) < k_solid * 1e-9 * 1.0
     dz = 0.02
     k = (buoyancy_force(z - dz, h, es.volumes, 0.0, RHO_W, g).sum()
          - buoyancy_force(z + dz, h, es.volumes, 0.0, RHO_W, g).sum()) / (2 * dz)
-    assert k == pytest.approx(k_solid, rel=0.05)
+    assert k == pytest.approx(k_solid, rel=1e-9)

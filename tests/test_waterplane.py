@@ -90,6 +90,66 @@ def test_volume_exact_and_heights_positive(block):
     assert 0 < np.mean(h != old) <= 1
 
 
+def test_profile_elsewhere(block):
+    """Below the window a slab centred on a low element that reaches the top face reaches as
+    far below the bottom face: at D = 0.5 m the misplaced volume falls (6.1 % -> 4.5 %) and
+    the largest buoyancy error (a floe nearly out of the water) rises from 1.1 to 1.3 % of the
+    full buoyancy; at D = 0.8 m (two layers at 0.4 and 0.6 m, where 38 % of the top area must
+    come from the lower one) 22.7 -> 24.0 % and 4.4 -> 7.5 %."""
+    es, old = block
+    D = round(float(np.median(es.diameters)), 2)
+    z = es.positions[:, 2] + DRAFT
+    new = voronoi.slab_errors(z, es.heights, es.volumes, T, DRAFT)
+    fit = voronoi.slab_errors(z, old, es.volumes, T, DRAFT)
+    assert fit["window"][1] - fit["window"][0] < 0.05   # no exact window before
+    lo, hi = new["window"]
+    assert lo < DRAFT - 0.3 and hi > T - 0.005
+    bound = {0.5: (0.05, 0.015), 0.8: (0.25, 0.08)}[D]
+    assert new["l1"] < bound[0] and new["volume_error"] < bound[1]
+    if D == 0.5:
+        assert new["l1"] < fit["l1"]
+
+
+def test_no_heeling_moment_at_rest(block):
+    """The buoyancy's moment about the mass centre at the floating equilibrium is zero (the
+    covering slabs' plan moments are balanced), so a floe released level heaves without
+    heeling; the least-squares heights leave a moment."""
+    es, old = block
+    xy = es.positions[:, :2] - np.average(es.positions[:, :2], axis=0, weights=es.masses)
+    for h, small in ((es.heights, True), (old, False)):
+        s = voronoi.equilibrium_shift(es.positions, es.volumes, h, es.masses, RHO_W)
+        f = buoyancy_force(es.positions[:, 2] + s, h, es.volumes, 0.0, RHO_W, G)
+        moment = np.abs(f @ xy) / (f.sum() * 10.0)      # lever arm over the floe's length
+        assert (moment.max() < 1e-12) == small, moment
+
+
+def test_cube_is_balanced():
+    """A 1 x 1 x 1 m cube at D = 0.25 m (metacentric height 4 cm, so a heeling moment tilts it
+    by tens of mrad): buoyancy = weight at the solid draft, no moment, waterplane 1 m^2."""
+    f = FloeParams(shape="box", center=[4.0, 4.0], length=1.0, width=1.0, thickness=T)
+    es = floes.build_floe(f, 0.25, 0.05, 1, RHO_I, RHO_W)
+    xy = es.positions[:, :2] - np.average(es.positions[:, :2], axis=0, weights=es.masses)
+    fz = buoyancy_force(es.positions[:, 2], es.heights, es.volumes, 0.0, RHO_W, G)
+    assert fz.sum() == pytest.approx(es.masses.sum() * G, rel=1e-12)
+    assert np.max(np.abs(fz @ xy)) < 1e-9 * fz.sum()
+    area, draft = waterplane(es, es.heights)
+    assert area == pytest.approx(1.0, rel=1e-9) and draft == pytest.approx(DRAFT, abs=1e-9)
+
+
+def test_slab_errors_of_known_profiles():
+    """Slabs that tile the prism exactly have no error; one slab of twice the thickness
+    centred on the prism puts half its volume outside: L1 = 1, buoyancy error 1/4 of the
+    full buoyancy (at the bottom and top faces)."""
+    z = np.array([0.125, 0.375, 0.625, 0.875])
+    r = voronoi.slab_errors(z, np.full(4, 0.25), np.full(4, 0.5), 1.0, 0.9)
+    assert r["waterplane"] == pytest.approx(2.0) and r["window"] == pytest.approx((0.0, 1.0))
+    assert r["l1"] == pytest.approx(0.0, abs=1e-12)
+    assert r["volume_error"] == pytest.approx(0.0, abs=1e-12)
+    r = voronoi.slab_errors(np.array([0.5]), np.array([2.0]), np.array([3.0]), 1.0, 0.9)
+    assert r["waterplane"] == pytest.approx(1.5) and r["window"] == (0.9, 0.9)
+    assert r["l1"] == pytest.approx(1.0) and r["volume_error"] == pytest.approx(0.25)
+
+
 def test_fit_false_and_fallback_keep_the_old_behaviour(block):
     es, old = block
     zb = -DRAFT
