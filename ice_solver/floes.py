@@ -107,8 +107,9 @@ def _local_key(floe, diameter, spread, seed):
             spread, seed)
 
 
-def _build_local(floe, diameter, spread, seed, z_bottom):
-    """Packing, volumes and heights of ``floe`` centred at (0, 0) with yaw 0."""
+def _build_local(floe, diameter, spread, seed, z_bottom, waterline=None):
+    """Packing, volumes and heights of ``floe`` centred at (0, 0) with yaw 0; ``waterline``
+    (m above the solid's bottom) the floating draft the slab heights are made exact around."""
     here = dataclasses.replace(floe, center=[0.0, 0.0], yaw=0.0)
     lp = shapes.local_polygon(here)
     lo = [float(lp[:, 0].min()), float(lp[:, 1].min()), z_bottom]
@@ -135,7 +136,8 @@ def _build_local(floe, diameter, spread, seed, z_bottom):
         if not np.any(small) or small.all() or attempt == 4:
             break
         x, d = x[~small], d[~small]
-    h = voronoi.element_heights(x, vol, d, z_bottom, floe.thickness, start=zhi - zlo)
+    h = voronoi.element_heights(x, vol, d, z_bottom, floe.thickness, start=zhi - zlo,
+                                waterline=waterline)
     return x, d, vol, h
 
 
@@ -154,13 +156,14 @@ def build_floe(floe, diameter: float, spread: float = 0.05, seed: int = 0,
         raise ValueError(f"floe {name}: ice density {rho} kg/m^3 is not below the water "
                          f"density {rho_w} kg/m^3; it would sink")
     z_bottom = -floe.thickness * rho / rho_w + floe.offset_z
-    key = _local_key(floe, diameter, spread, seed)
+    waterline = floe.thickness * rho / rho_w   # the floating draft the heights are made for
+    key = _local_key(floe, diameter, spread, seed) + (waterline,)
     if _cache is not None and key in _cache:
         xl, d, vol, h, zb0 = _cache[key]
         xl = xl.copy()
         xl[:, 2] += z_bottom - zb0
     else:
-        xl, d, vol, h = _build_local(floe, diameter, spread, seed, z_bottom)
+        xl, d, vol, h = _build_local(floe, diameter, spread, seed, z_bottom, waterline)
         if _cache is not None:
             _cache[key] = (xl, d, vol, h, z_bottom)
     wx, wy = shapes.to_world(floe, xl[:, 0], xl[:, 1])

@@ -57,6 +57,10 @@ fitted, in two steps.
    (D = 0.5 m) and from 22.7 to 24.0 % (D = 0.8 m). Where no window can be built (no set of
    slabs of at most 3 D reaching the top face has area A) the least-squares heights stay. A
    floe one element thick (2 x 2 x 0.3 m at D = 0.25 m) had 78 % of its waterplane, now 100 %.
+   A light floe (``waterline`` below half the thickness) gets the mirror image, slabs ending
+   at the bottom face (block at 100 kg/m^3, D = 0.5 m: exact from the bottom face to 0.475 m);
+   a floe floating near half its thickness (500-600 kg/m^3 at D = 0.5-0.8 m) is in neither
+   window and keeps the least-squares heights.
 
 All lengths m, volumes m^3.
 """
@@ -310,16 +314,18 @@ def slab_errors(z, heights, volumes, thickness: float, waterline: float) -> dict
 
 def element_heights(positions, volumes, diameters, z_bottom: float, thickness: float, *,
                     start=None, iterations: int = 100, step: float = 0.5, fit: bool = True,
-                    window: bool = True):
+                    window: bool = True, waterline: float | None = None):
     """Vertical slab height h (m) of each element for buoyancy (see the module docstring).
 
     ``positions`` (N, 3) m, ``volumes`` (N,) m^3 (clipped Voronoi), ``diameters`` (N,) m; the
     solid spans ``z_bottom .. z_bottom + thickness``. ``start`` (N,) m: the first guess (the
     cells' vertical extents z_high - z_low from ``element_volumes(..., extents=True)``; default
     D). With ``fit=False`` returns the first guess. With ``window=True`` (default) the fitted
-    heights are then made exact on the top window (``top_window_heights``): the slabs' area is
-    the solid's plan area from the window's bottom up to the top face, where the floating water
-    line is; where no exact window can be built the fitted heights are returned.
+    heights are then made exact on a window (``top_window_heights``) that holds ``waterline``
+    (m above the solid's bottom: the floating draft, thickness * rho_i / rho_w): the top
+    window (the only one tried without a water line), or the same construction mirrored
+    (slabs ending at the bottom face, for a light floe), the nearer one first. Where neither
+    can be built with the water line in it, the fitted heights are returned.
     """
     z = np.asarray(positions, float)[:, 2] - z_bottom
     vol = np.asarray(volumes, float)
@@ -329,17 +335,27 @@ def element_heights(positions, volumes, diameters, z_bottom: float, thickness: f
                          f"{len(z)}, {len(vol)}, {len(d)})")
     if not thickness > 0:
         raise ValueError(f"thickness must be positive (got {thickness!r} m)")
+    if waterline is not None and not 0 < waterline < thickness:
+        raise ValueError(f"waterline must be above the bottom and below the top face, 0 < "
+                         f"waterline < {thickness!r} m (got {waterline!r} m)")
     lo, hi = 0.4 * d, 3.0 * d
     h = np.clip(np.asarray(start, float), lo, hi) if start is not None else d.copy()
     if not fit:
         return h
     h = _fit_heights(z, vol, d, thickness, h, lo, hi, np.ones(len(z), bool), iterations, step)
-    if window:
-        xy = np.asarray(positions, float)[:, :2]
-        out = top_window_heights(z, vol, d, thickness, h, xy=xy, iterations=iterations,
+    if not window:
+        return h
+    xy = np.asarray(positions, float)[:, :2]
+    # the top window (slabs ending at the top face: a floe of ice floats high) and its mirror
+    # image (slabs ending at the bottom face: a light floe), the nearer to the water line first
+    sides = (False, True) if waterline is None or waterline >= 0.5 * thickness else (True, False)
+    for mirror in sides if waterline is not None else sides[:1]:
+        zz = thickness - z if mirror else z
+        out = top_window_heights(zz, vol, d, thickness, h, xy=xy, iterations=iterations,
                                  step=step)
-        if out is not None:
-            h = out[0]
+        if out is not None and (waterline is None or (thickness - waterline if mirror
+                                                       else waterline) >= out[1]):
+            return out[0]
     return h
 
 

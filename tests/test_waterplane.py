@@ -136,6 +136,24 @@ def test_cube_is_balanced():
     assert area == pytest.approx(1.0, rel=1e-9) and draft == pytest.approx(DRAFT, abs=1e-9)
 
 
+@pytest.mark.parametrize("rho, exact", [(100.0, True), (500.0, False)])
+def test_light_floe_gets_the_mirrored_window(rho, exact):
+    """A light floe (100 kg/m^3: draft 0.098 m) floats near its bottom face: the mirrored
+    window (slabs ending at the bottom face) makes its waterplane exact (the least-squares
+    heights: 97.8 m^2); a floe floating at half its thickness keeps the least-squares heights
+    (no window reaches the middle at D = 0.5 m)."""
+    f = FloeParams(shape="box", center=[0.0, 0.0], length=10.0, width=10.0, thickness=T,
+                   density=rho)
+    es = floes.build_floe(f, 0.5, 0.05, 1, RHO_I, RHO_W)
+    wl = T * rho / RHO_W
+    r = voronoi.slab_errors(es.positions[:, 2] + wl, es.heights, es.volumes, T, wl)
+    assert (abs(r["waterplane"] / 100.0 - 1) < 1e-9) == exact, r
+    if exact:
+        assert r["window"][0] < 0.01 and r["window"][1] > wl + 0.3
+        assert voronoi.equilibrium_shift(es.positions, es.volumes, es.heights, es.masses,
+                                         RHO_W) == pytest.approx(0.0, abs=1e-9)
+
+
 def test_slab_errors_of_known_profiles():
     """Slabs that tile the prism exactly have no error; one slab of twice the thickness
     centred on the prism puts half its volume outside: L1 = 1, buoyancy error 1/4 of the
@@ -168,3 +186,5 @@ def test_bad_arguments_are_named():
         voronoi.element_heights(np.zeros((1, 3)), [1.0], [0.5], 0.0, 0.0)
     with pytest.raises(ValueError, match="one row per element"):
         voronoi.element_heights(np.zeros((2, 3)), [1.0], [0.5], 0.0, 1.0)
+    with pytest.raises(ValueError, match=r"waterline must be .*got 1.5 m"):
+        voronoi.element_heights(np.zeros((1, 3)), [1.0], [0.5], 0.0, 1.0, waterline=1.5)
