@@ -274,7 +274,12 @@ def test_lid_edges_keep_the_sloshing_energy_and_the_columns_on_the_lid():
     edges through the relaxation of the edge columns onto the lid), and the covered columns
     stay on the lid (D = z_b + h to 1e-12 m; a 2.5e-4 m gap without). Without the floe
     side's push on the open column (``lid_side_pressure = False``): with it the basin loses
-    8 % (the push acts on the cell-centred velocity, which is not zero at the wall)."""
+    8 % (the push acts on the cell-centred velocity, which is not zero at the wall).
+
+    This holds at these 0.1 m cells only: at 0.05 m and 0.025 m the same basin gains 15 % and
+    16 % (``benchmarks/lid_edge_convergence.py``, benchmarks/README_coupled.md "Does the lid
+    edge converge?"): -0.5 % is where a non-convergent edge error crosses zero, and the test
+    keeps it from moving unnoticed."""
     from wave_solver.nonhydrostatic import diagnostics
     b = sloshing_basin()
     m = b.model

@@ -233,8 +233,9 @@ class Model:
         is set to the mean of its two faces' fluxes, which removes the odd-even velocity
         mode under the rigid lid that the collocated correction does not see (without it
         that mode grows). Measured (benchmarks/README_coupled.md): a sloshing basin with a
-        block keeps its wave energy to 0.5 % over 5 periods (18 % lost without; with
-        ``lid_side_pressure`` 8 % and 20 %), the squeeze
+        block keeps its wave energy to 0.5 % over 5 periods at 0.1 m cells (18 % lost
+        without; with ``lid_side_pressure`` 8 % and 20 %), but gains 15 % at 0.05 m cells:
+        neither edge treatment converges (``benchmarks/lid_edge_convergence.py``), the squeeze
         flow under a heaving block gets w = ds/dt (z + h) / (h - d) (+7 % without), but the
         fixed block's K_r, K_t do not improve (normalised RMS error over the kB scan 8.9 %
         against 6.3 % without, both without ``lid_side_pressure``).
