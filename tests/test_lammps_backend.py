@@ -332,7 +332,9 @@ def test_missing_lammps_styles_are_named():
 def test_heave_period_matches_hydrostatic_theory():
     """A 1 m Voronoi floe released 2 cm above equilibrium in still water (no added mass on the
     ice side alone) heaves with T = 2 pi sqrt(M / (rho_w g A)) = 2 pi sqrt(draft / g) = 1.90 s:
-    buoyancy recomputed every substep from slab heights that reproduce the solid's area."""
+    buoyancy recomputed every substep from slab heights that reproduce the solid's area (exact
+    over the heave range since the waterplane fit, ice_solver/voronoi.py: measured 1.9006 s
+    against 1.9005 s; 2 % off before)."""
     sc = make_scene(overrides=["ice.floes.0.offset_z=0.02"])
     ice = LammpsIce(sc)
     grid = grid_of(sc)
@@ -360,7 +362,7 @@ def test_heave_period_matches_hydrostatic_theory():
     period = 2 * float(np.mean(half))
     mass = float(ice.e.masses.sum())
     expect = 2 * math.pi * math.sqrt(mass / (RHO_W * G * 1.0))
-    assert period == pytest.approx(expect, rel=0.02), (period, expect)
+    assert period == pytest.approx(expect, rel=2e-3), (period, expect)
     # amplitude kept (no water damping on the ice side; bond damping acts on deformation only)
     assert d.max() == pytest.approx(0.02, rel=0.2)
     ice.close()
