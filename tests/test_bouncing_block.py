@@ -118,8 +118,9 @@ def test_large_release_rigid_first_trough(rigid):
 
 def test_lammps_agrees_with_rigid(lammps, rigid):
     """The bonded-element block follows the rigid one: the lammps series carries com_z, its
-    release is the elements' (floes/equilibrium_z: the solid's, to 1e-4 m, since the slab
-    heights give the exact draft, ice_solver/voronoi.py; 2.4 mm off before), and the
+    release is the elements' (floes/equilibrium_z within 2 mm of the solid's: the draft is
+    exact since the slab heights' waterplane fit, ice_solver/voronoi.py, and the element
+    masses' centre sits 0.95 mm from the solid's centroid; 2.4 mm off before), and the
     displacements differ by less than 2 % of the release over the first 1.6 s."""
     with h5py.File(lammps) as f:
         assert "ice/floe0/com_z" in f and "ice/floe0/velocity" in f
@@ -127,8 +128,8 @@ def test_lammps_agrees_with_rigid(lammps, rigid):
         assert f["ice"].attrs["bonds_broken"] == 0
     with h5py.File(rigid) as f:
         rg = bb.heave_series(f)
-    assert lm["z_eq"] == pytest.approx(Z_EQ, abs=1e-4)
-    assert lm["release"] == pytest.approx(0.2, abs=1e-4)
+    assert lm["z_eq"] == pytest.approx(Z_EQ, abs=2e-3)
+    assert lm["release"] == pytest.approx(0.2, abs=1e-3)
     ar = np.interp(lm["t"], rg["t"], rg["a"])
     assert np.abs(lm["a"] - ar).max() < 0.02 * 0.2
 
