@@ -265,6 +265,43 @@ def sloshing_basin(rhie_chow=True):
     return b
 
 
+def _antinode_basin_energy_change(split):
+    """Energy change (fraction of the initial wave energy) from the first to the fifth period
+    of the sloshing basin with the block where the surface moves most (x = 2.5 .. 3.5 m)."""
+    from wave_solver.nonhydrostatic import diagnostics
+    b = flume(FIXED, extra='initial = "standing"\ninitial_amplitude = 0.01\n'
+              'initial_wavelength = 6.0', layers=5)
+    m = b.model
+    m.lid_head_split = split
+    E = []
+    for t in np.arange(0.1, 12.01, 0.1):
+        m.advance_to(t)
+        tot = diagnostics.totals(m)
+        E.append(tot["kinetic"] + tot["potential"])
+    if split:  # the head is carried, and the lid pressure it implies is the model's
+        cov = m.lid_mask != 0
+        assert np.abs(m.lid_excess[cov]).max() > 1e-4
+        assert np.all(m.lid_excess[~cov] == 0.0)
+        saved = m.save()
+        m.advance_to(12.5)
+        m.restore(saved)
+        np.testing.assert_array_equal(m.lid_excess, saved["lid_excess"])
+    e_wave = 0.25 * RHO * G * 0.01 ** 2 * m.grid.nx * m.grid.dx * m.grid.dy
+    return (np.mean(E[-24:]) - np.mean(E[:24])) / e_wave
+
+
+def test_lid_head_split_keeps_the_energy_at_the_floe_sides():
+    """``Model.lid_head_split`` (the explicit stage sees the lid's last pressure as a head,
+    ``Model._split_head``): a basin sloshing against the sides of a fixed block loses 10 % of
+    its wave energy over five periods (measured -0.101; bound 14 %) where the still-water
+    split loses 20 % (measured -0.204; asserted beyond 17 %), at 0.1 m cells; at 0.05 and
+    0.025 m cells -7 % against -17 % (benchmarks/lid_edge_convergence.py)."""
+    with_split = _antinode_basin_energy_change(True)
+    without = _antinode_basin_energy_change(False)
+    assert -0.14 < with_split < 0.0, with_split
+    assert without < -0.17, without
+
+
 def test_lid_edges_keep_the_sloshing_energy_and_the_columns_on_the_lid():
     """Sloshing past a fixed block in a closed basin, with the projection's face fluxes at
     the lid edges (``Model.lid_rhie_chow``): the wave energy (kinetic + potential,

@@ -118,6 +118,9 @@ class Model:
         self.lid_rhie_chow = False  # the projection's face fluxes at covered columns, set_lid
         self.lid_reconstruct = True
         self.lid_side_pressure = True  # the floe side's hydrostatic push on open columns
+        self.lid_head_split = True  # the explicit stage sees the lid's last pressure, _split_head
+        self.lid_excess = np.zeros((ny, nx))  # m: that pressure's head over rho g (-z_b)
+        self._hf_split = None
         self._qf = {}  # per state ("q0", "b1", "b2"): those face fluxes, see _impose_face_fluxes
         self._flag_cache = {}
         self.lid_relax = 3.0
@@ -145,7 +148,8 @@ class Model:
         p[:-1] = (self.rho / self.p_dt * self.P).reshape(g.ny, g.nx, g.nz).transpose(2, 0, 1)
         if np.any(self.lid_mask):  # under ice: relative to the hydrostatic part of z_b
             cov = self.lid_mask != 0
-            p[:-1] += np.where(cov, self.rho * self.g * self.lid_head, 0.0)[None]
+            p[:-1] += np.where(cov, self.rho * self.g * (self.lid_head + self.lid_excess),
+                               0.0)[None]
             p[-1] = self.lid_pressure
         return p
 
@@ -170,7 +174,7 @@ class Model:
                 "steps": self.steps, "lid_mask": self.lid_mask.copy(),
                 "lid_head": self.lid_head.copy(), "lid_zb": self.lid_zb.copy(),
                 "P_lid": None if self.P_lid is None else self.P_lid.copy(),
-                "drag_work": self.drag_work,
+                "drag_work": self.drag_work, "lid_excess": self.lid_excess.copy(),
                 "face_fluxes": copy.deepcopy(self._qf.get("q0")),
                 # the pressure solvers' guess histories: a restored window repeats exactly
                 "solver_state": [getattr(sv, "save_state", lambda: None)() if sv is not None
@@ -185,6 +189,7 @@ class Model:
             self.P_lid = np.zeros(self.lid_solver.n)
         self.p_dt, self.t, self.dt_last, self.steps = s["p_dt"], s["t"], s["dt_last"], s["steps"]
         self.drag_work = float(s.get("drag_work", 0.0))
+        self.lid_excess[...] = s.get("lid_excess", 0.0)
         self._qf = {} if s.get("face_fluxes") is None else {"q0": copy.deepcopy(
             s["face_fluxes"])}
         for sv, st in zip((self.solver, self.lid_solver), s.get("solver_state", (None, None))):
@@ -239,6 +244,14 @@ class Model:
         flow under a heaving block gets w = ds/dt (z + h) / (h - d) (+7 % without), but the
         fixed block's K_r, K_t do not improve (normalised RMS error over the kB scan 8.9 %
         against 6.3 % without, both without ``lid_side_pressure``).
+        ``lid_head_split`` (on; not with ``lid_rhie_chow``): the explicit stage sees under ice
+        the hydrostatic pressure of the lid's last solved pressure head (``lid_excess``) instead
+        of the still-water level, and the projection supplies only the rest
+        (``_split_head``): without it the projection has to cancel, every stage, an explicit
+        push of rho g eta across the floe side that it discretises differently, an error at
+        the side that does not fall with the cell size. Fixed block: kB-scan error 3.7 % ->
+        2.7 % (40 cells/L), 2.3 % (80 cells/L); bouncing block at 1.67 m cells: first
+        half-cycle damping error against linear theory 13.6 % -> 9.9 %.
         ``drag_roughness``: K_s (m) of the
         log-law drag on the floe bottom (eq 6, eqs 7-9); None: no drag.
         """
@@ -278,6 +291,7 @@ class Model:
         if np.any((mask != 0) != (self.lid_mask != 0)):
             self._qf.clear()  # the face fluxes belong to the old footprint
         self.lid_head[...] = np.where(mask != 0, -zb, 0.0)
+        self.lid_excess[...] = np.where((mask != 0) & (self.lid_mask != 0), self.lid_excess, 0.0)
         self.lid_mask[...] = mask
         self.lid_zb[...] = zb
         self.lid_w = np.asarray(wb, dtype=np.float64)
@@ -300,7 +314,7 @@ class Model:
         """Pressure on the floe bottom (Pa, gauge) of each column, (ny, nx); 0 in open
         columns."""
         cov = self.lid_mask != 0
-        p = self.rho * self.g * self.lid_head
+        p = self.rho * self.g * (self.lid_head + self.lid_excess)
         if self.P_lid is not None:
             g = self.grid
             p = p + self.rho / self.p_dt * self.P_lid.reshape(g.ny, g.nx, g.nz + 1)[..., -1]
@@ -385,6 +399,8 @@ class Model:
         t0 = time.perf_counter()
         lid = self.lid_source is not None and bool(np.any(self.lid_mask))
         hf = self.hmod if lid else self.h
+        if lid and self._hf_split is not None:
+            hf = self._hf_split
         kernels.fluxes_x(D, hf, U, V, W, NG, g.nx, g.ny, self.g, self.lim,
                          self.codes[0], self.codes[1], self.FD, self.FU, self.FV, self.FW)
         if lid and self.lid_central:
@@ -426,6 +442,52 @@ class Model:
         self.p_dt = dt
         self._fill(Dn, Un, Vn, Wn, t + dt)
         self.timers["poisson"] += time.perf_counter() - t1
+
+    def _split_head(self):
+        """Move the lid's solved pressure into the head the next step's explicit stage sees.
+
+        Under ice the explicit stage sees the hydrostatic pressure of an effective surface
+        z = lid_excess (m) over the still water (the flux kernels run on the depth
+        hmod - lid_excess), and each projection supplies the rest, p' = rho P / dt. With
+        lid_excess = 0 (``lid_head_split`` off) the explicit stage pushes the water under the
+        floe as if the lid pressure were rho g (-z_b) and the projection cancels that push
+        (the difference rho g eta between the open column and the lid) every stage; the
+        flux-form push and the projection's gradient are different operators at the sigma
+        step of the floe side, so the cancellation leaves an O(1) error there that does not
+        fall with the cell size (benchmarks/README_coupled.md "Does the lid edge converge?":
+        the projection removed about the whole wave energy of a sloshing basin at the edge
+        columns in 12 s). After each step the solved lid pressure's head is added to
+        lid_excess, which is then filtered within the covered columns (1-2-1 along x and y,
+        only over covered neighbours: without it an odd-even mode of the head, which the
+        cell-centred projection does not see, grows), and P_lid is re-based by the change so
+        that the lid pressure is unchanged; the next projection then carries only what the
+        head does not (a split: any head gives the same constraint, this one makes the
+        step's push nearly the physical one). Measured: fixed-block kB-scan error 3.7 % ->
+        2.7 % (40 cells/L), 4.5 % -> 2.3 % (80 cells/L), see README_coupled."""
+        g = self.grid
+        cov = self.lid_mask != 0
+        nl = g.nz + 1
+        Pl = self.P_lid.reshape(g.ny, g.nx, nl)
+        tot = np.where(cov, self.lid_excess + Pl[..., -1] / (self.p_dt * self.g), 0.0)
+        c = cov.astype(float)
+        for axis in ((1, 0) if g.has_y else (1,)):
+            num = 2.0 * tot
+            den = 2.0 * c
+            sl_lo = [slice(None)] * 2
+            sl_hi = [slice(None)] * 2
+            sl_lo[axis] = slice(None, -1)
+            sl_hi[axis] = slice(1, None)
+            lo, hi = tuple(sl_lo), tuple(sl_hi)
+            num[hi] += tot[lo] * c[lo]
+            den[hi] += c[lo]
+            num[lo] += tot[hi] * c[hi]
+            den[lo] += c[hi]
+            tot = np.where(cov, num / np.maximum(den, 1e-300), 0.0)
+        change = tot - self.lid_excess
+        Pl -= np.where(cov, change * self.g * self.p_dt, 0.0)[..., None]
+        self.P_lid = Pl.reshape(-1)
+        self.P = np.ascontiguousarray(Pl[..., :-1]).ravel()
+        self.lid_excess[...] = tot
 
     def _lid_edge_faces(self, axis: int) -> np.ndarray:
         """Faces normal to ``axis`` (0: x faces (ny, nx + 1), 1: y faces (ny + 1, nx)) with a
@@ -469,9 +531,11 @@ class Model:
         benchmarks/README_coupled.md."""
         g = self.grid
         cov = self.lid_mask != 0
+        split = self._hf_split is not None
         for axis in ((0, 1) if g.has_y else (0,)):
             c = cov if axis == 0 else cov.T
             hfi = hf[g.interior] if axis == 0 else hf[g.interior].T
+            hmi = self.hmod[g.interior] if axis == 0 else self.hmod[g.interior].T
             Di = D[g.interior] if axis == 0 else D[g.interior].T
             A = Un if axis == 0 else Vn
             ds = g.dx if axis == 0 else g.dy
@@ -483,7 +547,9 @@ class Model:
                     continue
                 fa, fb = f + ia, f + ib  # A (open) and B (covered) along the axis
                 eta_a = Di[r, fa] - hfi[r, fa]
-                step = hfi[r, fa] - hfi[r, fb]
+                step = hmi[r, fa] - hmi[r, fb]
+                if split:  # B's explicit surface carries the lid's head (_split_head)
+                    eta_a = eta_a - (Di[r, fb] - hfi[r, fb])
                 inc = -s * dt * (0.25 * self.g * eta_a * step) / ds
                 if axis == 0:
                     A[:, r + NG, fa + NG] += inc[None]
@@ -669,6 +735,16 @@ class Model:
         t0 = time.perf_counter()
         if self.lid_source is not None:
             self._apply_lid(self.t)
+        self._hf_split = None
+        if (self.lid_source is not None and self.lid_head_split and not self.lid_rhie_chow
+                and np.any(self.lid_mask) and not self.hydrostatic):
+            g = self.grid
+            hs = self.hmod.copy()
+            hs[g.interior] -= np.where(self.lid_mask != 0, self.lid_excess, 0.0)
+            kernels.fill_ghosts(hs[None], NG, g.nx, g.ny, *self.codes, 1.0, 1.0)
+            if self.codes[0] == kernels.INFLOW:
+                hs[:, :NG] = self.h[:, :NG]
+            self._hf_split = hs
         q0 = (self.D, self.U, self.V, self.W)
         b1, b2 = self._bufs
         t = self.t
@@ -700,7 +776,10 @@ class Model:
         self.dt_last = dt
         if self.lid_source is not None and np.any(self.lid_mask):
             cov = self.lid_mask != 0
-            self.lid_impulse += np.where(cov, self.rho * self.g * self.lid_head * dt, 0.0)
+            self.lid_impulse += np.where(cov, self.rho * self.g * (self.lid_head + self.lid_excess)
+                                         * dt, 0.0)
+            if self._hf_split is not None:
+                self._split_head()
         if self.lid_source is not None and np.any(self.lid_mask) and not self.lid_conservative:
             cov = self.lid_mask != 0
             Di = self.D[self.grid.interior]
