@@ -3,12 +3,13 @@ against Mei & Black (1969), and their approach to it with resolution.
 
 Measured (benchmarks/README_coupled.md), K_r and K_t at the block faces with the decay of the
 numerical waves fitted (``scatter.py``): kB = 1.257, d / h = 0.3, analytic K_r = 0.8105,
-K_t = 0.5858; 20 cells per wavelength and 5 layers give K_r = 0.763, K_t = 0.562 (-5.8 %,
--4.1 %, Kr^2 + Kt^2 = 0.90). Without the floe side's push on the open column
-(``Model.lid_side_pressure = False``) the same run gave K_r -10.5 %, K_t +4.4 %; the
-measurement without the decay (amplitudes where the records are) gives K_r -16 %. The 2 %
-target of the issue is NOT met (kB scan 3.7 % at 40 cells per wavelength); these bounds hold
-the present accuracy.
+K_t = 0.5858; 20 cells per wavelength and 5 layers give K_r = 0.755, K_t = 0.597 (-6.8 %,
++2.0 %, Kr^2 + Kt^2 = 0.93) with the lid head split (``Model.lid_head_split``; before it
+0.763, 0.562: -5.8 %, -4.1 %, 0.90). Without the floe side's push on the open column
+(``Model.lid_side_pressure = False``, no split) the same run gave K_r -10.5 %, K_t +4.4 %;
+the measurement without the decay (amplitudes where the records are) gives K_r -16 %. The 2 %
+target of the issue is NOT met (kB scan 2.7 % at 40 and 2.3 % at 80 cells per wavelength);
+these bounds hold the present accuracy.
 """
 from pathlib import Path
 
