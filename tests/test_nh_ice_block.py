@@ -44,6 +44,19 @@ def test_reflection_error_falls_with_resolution():
     assert errs[1] < 0.8 * errs[0], errs
 
 
+def test_block_keeps_the_wave_energy_at_40_cells_per_wavelength():
+    """40 cells per wavelength, 5 layers, kB = 1.257: with the lid head split and no sigma-slope
+    term on the floe-side faces the block loses under 2.5 % of the energy
+    (Kr^2 + Kt^2 measured 0.986; 0.917 before both), K_r within 3.5 % (measured -2.8 %) and
+    K_t within 4 % (measured +3.2 %) of Mei & Black. The kB scan: 2.5 % at 40 and 1.9 % at
+    80 cells per wavelength (benchmarks/README_coupled.md)."""
+    r = run_fixed_block(text=fixed_block_scene_text(cells_per_wavelength=40, layers=5,
+                                                    width=1.0, periods=16.0), analyse=4.0)
+    assert r["energy"] > 0.975, r["energy"]
+    assert abs(r["Kr"] / r["Kr_analytic"] - 1) < 0.035, r["Kr"]
+    assert abs(r["Kt"] / r["Kt_analytic"] - 1) < 0.04, r["Kt"]
+
+
 def test_report_figures_of_the_smoke_run(tmp_path):
     """`waveice run` of the smoke scene, then `waveice report`: the fixed-block figures are
     drawn, and K_r, K_t from the scene's two gauge arrays (6 gauges each, the solver's own

@@ -21,11 +21,20 @@ from .kernels import INFLOW, PERIODIC, WALL, _slot
 
 @njit(cache=True, parallel=True)
 def assemble_poisson_lid(Dn, h, U, V, W, seff, lid, wlid, sigf, sigc, dsig, dsd, ng, nx, ny,
-                         dx, dy, has_y, bx_lo, bx_hi, by_lo, by_hi, slot_pos, data, rhs):
+                         dx, dy, has_y, bx_lo, bx_hi, by_lo, by_hi, slot_pos, data, rhs,
+                         step_slope=False):
     """Matrix and right side of the pressure equation (Ma et al. 2012 eq 26 in the flux form
     of ``kernels``) for P (m^2/s) on nz + 1 levels per column; see the module docstring for
     the top level. The dual-cell rows m < nz are those of ``kernels.assemble_poisson``, with
-    the coupling to level nz kept (it multiplies P = 0 in open columns)."""
+    the coupling to level nz kept (it multiplies P = 0 in open columns).
+
+    On a face between an open and a covered column (a floe side, where the column top steps
+    by the draft d in one cell) the sigma-slope term of the face gradient is left out unless
+    ``step_slope``: that term is a first-order Taylor step over the vertical offset
+    sigma_m d of the two columns' level m, which does not shrink with the cell size, and with
+    it the fixed block's K_r, K_t did not converge (benchmarks/README_coupled.md, "Does the
+    lid edge converge?"; kB-scan error 2.7 % -> 2.5 % at 40 and 2.3 % -> 1.9 % at 80 cells
+    per wavelength without it)."""
     nz = sigc.shape[0]
     nl = nz + 1
     dtop = 1.0 - sigc[nz - 1]
@@ -101,6 +110,14 @@ def assemble_poisson_lid(Dn, h, U, V, W, seff, lid, wlid, sigf, sigc, dsig, dsd,
                         ds = dy
                     if code == WALL:
                         continue
+                    # the neighbour across this face (interior index; wrapped if periodic)
+                    if axis == 0:
+                        nb = (i - 1 if side == 0 else i + 1) % nx
+                        nb_cov = lid[j, nb] != 0
+                    else:
+                        nb = (j - 1 if side == 0 else j + 1) % ny
+                        nb_cov = lid[nb, i] != 0
+                    on_step = (covered != nb_cov) and code == PERIODIC and not step_slope
                     fst = 0.0
                     if axis == 0:
                         if m == 0:
@@ -141,7 +158,7 @@ def assemble_poisson_lid(Dn, h, U, V, W, seff, lid, wlid, sigf, sigc, dsig, dsd,
                     dL = -1 if side == 0 else 0
                     dR = dL + 1
                     sxf = (gradh - sigf[m] * gradD) / df
-                    cross = 0.5 * fac * sxf
+                    cross = 0.0 if on_step else 0.5 * fac * sxf
                     for which in range(2):
                         d = dL if which == 0 else dR
                         di = d if axis == 0 else 0
@@ -253,7 +270,7 @@ def correct_lid(Dn, h, P, sigc, dsig, ng, nx, ny, dx, dy, has_y, imap_x, imap_y,
 
 @njit(cache=True, parallel=True)
 def face_flux_lid(Dn, h, U, P, faces, lid, sigf, sigc, dsig, dsd, ng, nx, ny, ds, axis,
-                  imap, Q):
+                  imap, Q, step_slope=False):
     """Column-integrated volume flux (m^2/s, per unit face length, positive towards +axis) of
     the projection through the flagged faces: sum over the dual cells m of the face term of
     ``assemble_poisson_lid``, fst_m - dsm D_f [(P_B - P_A) / ds + sigma-slope term], with
@@ -288,6 +305,7 @@ def face_flux_lid(Dn, h, U, P, faces, lid, sigf, sigc, dsig, dsd, ng, nx, ny, ds
         cA = (jA * nx + iA) * nl
         cB = (jB * nx + iB) * nl
         covered = lid[jA, iA] != 0 or lid[jB, iB] != 0
+        on_step = (lid[jA, iA] != 0) != (lid[jB, iB] != 0) and not step_slope
         df = 0.5 * (dA + dB)
         gradD = (dB - dA) / ds
         gradh = (hB - hA) / ds
@@ -322,6 +340,8 @@ def face_flux_lid(Dn, h, U, P, faces, lid, sigf, sigc, dsig, dsd, ng, nx, ny, ds
             pp = 0.0
             if m + 1 < nl:
                 pp = P[cA + m + 1] + P[cB + m + 1]
-            grad = (P[cB + m] - P[cA + m]) / ds + 0.5 * sxf * (cm * pm + c0 * p0 + cp * pp)
+            grad = (P[cB + m] - P[cA + m]) / ds
+            if not on_step:
+                grad += 0.5 * sxf * (cm * pm + c0 * p0 + cp * pp)
             tot += fst - dsm * df * grad
         Q[q] = tot

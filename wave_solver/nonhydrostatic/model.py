@@ -119,6 +119,8 @@ class Model:
         self.lid_reconstruct = True
         self.lid_side_pressure = True  # the floe side's hydrostatic push on open columns
         self.lid_head_split = True  # the explicit stage sees the lid's last pressure, _split_head
+        self.lid_step_slope = False  # sigma-slope term on floe-side faces (kernels_lid;
+        # kept with lid_rhie_chow, whose face fluxes were built with it)
         self.lid_excess = np.zeros((ny, nx))  # m: that pressure's head over rho g (-z_b)
         self._hf_split = None
         self._qf = {}  # per state ("q0", "b1", "b2"): those face fluxes, see _impose_face_fluxes
@@ -622,7 +624,8 @@ class Model:
             kernels_lid.face_flux_lid(Dn, self.h, Un if axis == 0 else Vn, P, fl,
                                       self.lid_mask, g.sigf, g.sigc, g.dsig, g.dsd, NG, g.nx,
                                       g.ny, g.dx if axis == 0 else g.dy, axis,
-                                      self.imap_x if axis == 0 else self.imap_y, Q)
+                                      self.imap_x if axis == 0 else self.imap_y, Q,
+                                      self.lid_step_slope or self.lid_rhie_chow)
             rec[axis][ix] = Q
             rec[2 + axis][ix] = True
         self._qf[self._state_key(Dn)] = rec
@@ -712,7 +715,7 @@ class Model:
         kernels_lid.assemble_poisson_lid(Dn, self.h, Un, Vn, Wn, self.seff, self.lid_mask, wl,
                                          g.sigf, g.sigc, g.dsig, g.dsd, NG, g.nx, g.ny, g.dx,
                                          g.dy, g.has_y, *self.codes, s.slot_pos, s.data,
-                                         s.rhs)
+                                         s.rhs, self.lid_step_slope or self.lid_rhie_chow)
         guess = self.P_lid * (dt / self.p_dt)
         P = s.solve(guess, t + dt)
         if self.lid_rhie_chow:
