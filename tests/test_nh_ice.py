@@ -292,10 +292,11 @@ def _antinode_basin_energy_change(split):
 
 def test_lid_head_split_keeps_the_energy_at_the_floe_sides():
     """``Model.lid_head_split`` (the explicit stage sees the lid's last pressure as a head,
-    ``Model._split_head``): a basin sloshing against the sides of a fixed block loses 10 % of
-    its wave energy over five periods (measured -0.101; bound 14 %) where the still-water
-    split loses 20 % (measured -0.204; asserted beyond 17 %), at 0.1 m cells; at 0.05 and
-    0.025 m cells -7 % against -17 % (benchmarks/lid_edge_convergence.py)."""
+    ``Model._split_head``): a basin sloshing against the sides of a fixed block loses 8 % of
+    its wave energy over five periods (measured -0.081; bound 14 %) where the still-water
+    split loses 22 % (measured -0.223; asserted beyond 17 %), at 0.1 m cells (both without
+    the sigma-slope term on the floe-side faces); at 0.05 and 0.025 m cells -4.3 % with the
+    split (benchmarks/lid_edge_convergence.py)."""
     with_split = _antinode_basin_energy_change(True)
     without = _antinode_basin_energy_change(False)
     assert -0.14 < with_split < 0.0, with_split
