@@ -119,8 +119,7 @@ class Model:
         self.lid_reconstruct = True
         self.lid_side_pressure = True  # the floe side's hydrostatic push on open columns
         self.lid_head_split = True  # the explicit stage sees the lid's last pressure, _split_head
-        self.lid_step_slope = False  # sigma-slope term on floe-side faces (kernels_lid;
-        # kept with lid_rhie_chow, whose face fluxes were built with it)
+        self.lid_step_slope = False  # sigma-slope term on floe-side faces, _step_slope
         self.lid_excess = np.zeros((ny, nx))  # m: that pressure's head over rho g (-z_b)
         self._hf_split = None
         self._qf = {}  # per state ("q0", "b1", "b2"): those face fluxes, see _impose_face_fluxes
@@ -272,13 +271,26 @@ class Model:
             self.P_lid = np.zeros(self.lid_solver.n)
         self._apply_lid(self.t, initial=True)
 
-    def _set_hmod(self):
+    def _lid_depth(self, head, out=None):
+        """The flux kernels' depth h - head in covered columns (h elsewhere), ghosts filled
+        (m); ``head`` (ny, nx) m."""
         g = self.grid
-        self.hmod[...] = self.h
-        self.hmod[g.interior] -= self.lid_head * (self.lid_mask != 0)
-        kernels.fill_ghosts(self.hmod[None], NG, g.nx, g.ny, *self.codes, 1.0, 1.0)
+        out = self.h.copy() if out is None else out
+        out[...] = self.h
+        out[g.interior] -= head * (self.lid_mask != 0)
+        kernels.fill_ghosts(out[None], NG, g.nx, g.ny, *self.codes, 1.0, 1.0)
         if self.codes[0] == kernels.INFLOW:  # the driven ghosts keep the still depth
-            self.hmod[:, :NG] = self.h[:, :NG]
+            out[:, :NG] = self.h[:, :NG]
+        return out
+
+    def _set_hmod(self):
+        self._lid_depth(self.lid_head, out=self.hmod)
+
+    @property
+    def _step_slope(self) -> bool:
+        """The sigma-slope term on floe-side faces (``kernels_lid``): ``lid_step_slope``, and
+        always with ``lid_rhie_chow``, whose face fluxes were built with it."""
+        return self.lid_step_slope or self.lid_rhie_chow
 
     def _apply_lid(self, t, initial=False):
         """Take the lid at time t: covered columns get D = z_b + h; a newly covered column
@@ -625,7 +637,7 @@ class Model:
                                       self.lid_mask, g.sigf, g.sigc, g.dsig, g.dsd, NG, g.nx,
                                       g.ny, g.dx if axis == 0 else g.dy, axis,
                                       self.imap_x if axis == 0 else self.imap_y, Q,
-                                      self.lid_step_slope or self.lid_rhie_chow)
+                                      self._step_slope)
             rec[axis][ix] = Q
             rec[2 + axis][ix] = True
         self._qf[self._state_key(Dn)] = rec
@@ -715,7 +727,7 @@ class Model:
         kernels_lid.assemble_poisson_lid(Dn, self.h, Un, Vn, Wn, self.seff, self.lid_mask, wl,
                                          g.sigf, g.sigc, g.dsig, g.dsd, NG, g.nx, g.ny, g.dx,
                                          g.dy, g.has_y, *self.codes, s.slot_pos, s.data,
-                                         s.rhs, self.lid_step_slope or self.lid_rhie_chow)
+                                         s.rhs, self._step_slope)
         guess = self.P_lid * (dt / self.p_dt)
         P = s.solve(guess, t + dt)
         if self.lid_rhie_chow:
@@ -741,13 +753,7 @@ class Model:
         self._hf_split = None
         if (self.lid_source is not None and self.lid_head_split and not self.lid_rhie_chow
                 and np.any(self.lid_mask) and not self.hydrostatic):
-            g = self.grid
-            hs = self.hmod.copy()
-            hs[g.interior] -= np.where(self.lid_mask != 0, self.lid_excess, 0.0)
-            kernels.fill_ghosts(hs[None], NG, g.nx, g.ny, *self.codes, 1.0, 1.0)
-            if self.codes[0] == kernels.INFLOW:
-                hs[:, :NG] = self.h[:, :NG]
-            self._hf_split = hs
+            self._hf_split = self._lid_depth(self.lid_head + self.lid_excess)
         q0 = (self.D, self.U, self.V, self.W)
         b1, b2 = self._bufs
         t = self.t
