@@ -454,11 +454,11 @@ def upper_residual(ptr, ind, dat, n, bl, cb, x, r):
     each row's residual when it solved the row's block)."""
     for i in prange(n):
         bi = i // bl
-        ci = bi // cb
+        lo = (bi // cb) * cb * bl  # the first row of i's chunk
+        hi = (bi + 1) * bl  # the first row past i's block
         s = 0.0
         for q in range(ptr[i], ptr[i + 1]):
             j = ind[q]
-            bj = j // bl
-            if bj > bi or bj // cb != ci:
+            if j >= hi or j < lo:  # a later block of the chunk, or another chunk
                 s += dat[q] * x[j]
         r[i] = -s
