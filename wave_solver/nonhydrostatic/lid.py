@@ -533,7 +533,11 @@ class Lid:
         """``a`` (ny, nx) with the columns across the x sides, (ny, nx + 2): the columns
         across a periodic side with ``wrap`` (the assembly's covered-neighbour test), else
         zero (the head's smoothing); on a slab its neighbours' (``distributed.SlabLid``)."""
-        return np.pad(a, ((0, 0), (1, 1)), mode="wrap" if wrap else "constant")
+        out = np.empty((a.shape[0], a.shape[1] + 2), dtype=a.dtype)
+        out[:, 1:-1] = a
+        out[:, 0] = a[:, -1] if wrap else 0
+        out[:, -1] = a[:, 0] if wrap else 0
+        return out
 
     def _edge_faces(self, axis: int) -> np.ndarray:
         """Faces normal to ``axis`` (0: x faces (ny, nx + 1), 1: y faces (ny + 1, nx)) with a

@@ -212,7 +212,6 @@ class PressureSolver:
         return x
 
     def solve(self, x0: np.ndarray, t: float) -> np.ndarray:
-        A = self.matrix()
         b = self.rhs
         bnorm = math.sqrt(_dot(b, b))  # (numba: no BLAS threads)
         self.solves += 1
@@ -229,13 +228,14 @@ class PressureSolver:
             return x
         if self.method == "direct":
             t0 = time.perf_counter()
-            x = spla.splu(A.tocsc()).solve(b)
+            x = spla.splu(self.matrix().tocsc()).solve(b)
             self.time_solve += time.perf_counter() - t0
             self.last_iterations = 1
             self.iterations += 1
             return x
         if self.method == "amg_line":
-            return self._solve_line(A, b, bnorm, x0, t)
+            return self._solve_line(b, x0, t)
+        A = self.matrix()
         if self.ml is None or self._since >= self.rebuild:
             t0 = time.perf_counter()
             self.ml = sa_hierarchy(A)
@@ -302,7 +302,7 @@ class PressureSolver:
         self._since = 0
         self._ref_iters = None
 
-    def _guess(self, A, b, x0):
+    def _guess(self, b, x0):
         """Initial guess of minimal residual over the span of the last ``history`` solutions
         and the model's own guess x0 (a Galerkin-free extrapolation in time: min |b - A V c|
         over c, V those vectors; Fischer 1998, Comput. Methods Appl. Mech. Engrg. 163,
@@ -320,9 +320,9 @@ class PressureSolver:
         mr_guess(hh["a_ptr"], hh["a_ind"], hh["a_dat"], self.n, V, b, x)
         return x
 
-    def _solve_line(self, A, b, bnorm, x0, t, retry=True):
+    def _solve_line(self, b, x0, t, retry=True):
         if self.ml is None or self._since >= self.rebuild:
-            self._setup(A)
+            self._setup(self.matrix())
         h = self._h
         nnz0 = self.data.size
         h["a_dat"][:nnz0] = self.data
@@ -342,14 +342,14 @@ class PressureSolver:
                     f"equation at t = {t:.6g} s (row {r}, column {r // self.levels}"
                     + (f"; the vertical line solve failed at row {bad}" if bad >= 0 else "")
                     + ")")
-        x = self._guess(A, b, x0)
+        x = self._guess(b, x0)
         its, rel, rel0 = self._bicgstab(x, b, line=self.line, shortcut=True)
         self.time_solve += time.perf_counter() - t0
         self._since += 1
         if not (rel < self.tol) or not np.all(np.isfinite(x)):
             if retry and self._since > 1:  # retry once with a fresh hierarchy
                 self._since = self.rebuild
-                return self._solve_line(A, b, bnorm, x0, t, retry=False)
+                return self._solve_line(b, x0, t, retry=False)
             raise SimulationError(
                 f"nonhydrostatic wave solver: pressure solve did not converge at t = {t:.6g} s "
                 f"(relative residual {rel:.3g} after {its} BiCGStab iterations, tolerance "
