@@ -73,19 +73,28 @@ def test_line_smoother_needs_fewer_iterations_than_point_smoother():
         (s_new.last_iterations, s_old.last_iterations)
 
 
-def test_vertical_ratio_and_smoother_choice():
+def test_vertical_ratio_and_line_smoother_at_any_ratio():
     """vertical_ratio grows as dx^2 / dz^2 (the sigma Laplacian's vertical over horizontal
-    couplings; measured 1.15 at dx = 2 m, 5 layers in 5 m); the line smoother is taken from
-    0.5 up (dx = 2 m), point Gauss-Seidel below (dx = 0.5 m, where the within-column entries
-    also carry the horizontal terms' level weights)."""
-    ratio, line = {}, {}
-    for dx in (0.5, 2.0, 4.0):
-        s = solver(state(dx=dx, nz=5), "amg_line")
+    couplings; measured 1.15 at dx = 2 m, 5 layers in 5 m). The line smoother is taken at any
+    ratio: from a zero guess to 1e-10 it needs no more iterations than point Gauss-Seidel on
+    the same hierarchy, also where the ratio is small (measured 13 against 18 at dx = 0.25 m,
+    9 against 10 at 0.5 m, 6 against 7 at 2 m)."""
+    ratio, its = {}, {}
+    for dx in (0.25, 0.5, 2.0, 4.0):
+        st = state(dx=dx, nz=5)
+        s = solver(st, "amg_line", tol=1e-10)
         s.solve(np.zeros(s.n), 0.0)
-        ratio[dx], line[dx] = s.vertical_ratio, s.line
+        assert s.line
+        ratio[dx] = s.vertical_ratio
+        p = solver(st, "amg_line", tol=1e-10)
+        p._setup(p.matrix())
+        p.line = False
+        p.solve(np.zeros(p.n), 0.0)
+        its[dx] = (s.last_iterations, p.last_iterations)
     assert ratio[4.0] / ratio[2.0] == pytest.approx(4.0, rel=0.35)
     assert ratio[0.5] < 0.5 <= ratio[2.0]
-    assert line == {0.5: False, 2.0: True, 4.0: True}
+    assert all(line <= point for line, point in its.values()), its
+    assert its[0.25][0] < its[0.25][1], its
 
 
 def test_amg_line_with_ice_lid_matches_superlu():

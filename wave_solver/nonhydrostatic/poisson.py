@@ -13,11 +13,12 @@ it is built once; only ``data`` changes (through D). Solvers:
   ``rebuild`` solves, or until a solve needs more than twice the iterations of the first one
   after the last rebuild: the matrix moves only with the free surface.
 * ``amg_line``: the same BiCGStab and SA hierarchy with two changes that cut the work per
-  solve. (1) Vertical-line smoothing on the finest level where the vertical coupling
-  dominates: each column's tridiagonal block is solved exactly (Thomas) inside a block
-  Gauss-Seidel sweep over the columns (``hybrid_gauss_seidel``), chosen when
-  ``vertical_ratio`` (sum |a_ij| within columns over sum |a_ij| between columns, growing
-  as dx^2 / dz^2) is at least 0.5 when the hierarchy is built; point Gauss-Seidel below.
+  solve. (1) Vertical-line smoothing on the finest level: each column's tridiagonal block
+  is solved exactly (Thomas) inside a block Gauss-Seidel sweep over the columns
+  (``hybrid_gauss_seidel``), at about the cost of a point sweep, robust where the vertical
+  coupling dominates and no slower to converge where it does not (``vertical_ratio``, sum
+  |a_ij| within columns over sum |a_ij| between columns, is kept as a diagnostic); point
+  Gauss-Seidel only until the next rebuild after a column block turned singular.
   (2) The initial guess of least residual in the span of the last ``history`` (6)
   solutions (``mr_guess``; Fischer 1998, projection onto previous solutions), which
   contains the model's guess. The hierarchy is rebuilt when the residual reduction per
@@ -50,9 +51,6 @@ from .grid import SigmaGrid
 from .kernels_poisson import (SWEEP_ROWS, _dot, bicgstab, csr_diagonal, line_factor, mr_guess,
                               parallel_to, vertical_ratio)
 
-#: ``amg_line`` smooths the finest level by vertical lines where ``vertical_ratio`` is at least
-#: this (the vertical coupling dominating the horizontal one)
-LINE_THRESHOLD = 0.5
 #: seed of the random start vectors of pyamg's set-up (``sa_hierarchy``)
 AMG_SEED = 20180101
 #: ``PressureSolver.ml`` of a hierarchy restored in packed form only (``set_state``)
@@ -296,7 +294,7 @@ class PressureSolver:
         self.ml = sa_hierarchy(A.copy())
         self._pack(self.ml)
         self.vertical_ratio = vertical_ratio(A.indptr, A.indices, A.data, self.n, self.levels)
-        self.line = self.vertical_ratio >= LINE_THRESHOLD
+        self.line = True
         self.time_setup += time.perf_counter() - t0
         self.setups += 1
         self._since = 0
