@@ -11,10 +11,12 @@ same windows, interleaved window by window so that a changing machine load hits 
 * ``lid, drifting``: the field carried along x at ``--drift`` m/s, so that floes enter and
   leave cells every few windows (the covered mask changes, the per-cell z_b and volume with it).
 
-Reported per model: wall time of the wave side (the backend's ``advance``, lid set-up and
-per-cell forces included), its split into explicit and pressure parts, the lid solver's
-BiCGStab iterations per solve and AMG set-ups, and the ratio to open water. The ice side is
-not stepped (its cost is the ice backend's, not the lid's).
+Reported per model: wall and process CPU time of the wave side (the backend's ``advance``,
+lid set-up and per-cell forces included; one numba thread, so CPU time is the model's own
+work, less hit by other processes on a shared machine than wall time), the wall time's split
+into explicit and pressure parts, the lid solver's BiCGStab iterations per solve and AMG
+set-ups, and the ratios to open water. The ice side is not stepped (its cost is the ice
+backend's, not the lid's).
 
     python benchmarks/lid_cost.py [--windows 120] [--window 0.05] [--nx 48] [--ny 16]
 """
@@ -113,6 +115,7 @@ def main(argv=None):
     print(f"grid {a.nx} x {a.ny} x 4 layers, dx 1.5 m; {field.ice.nf} pancakes, {ncov} covered "
           f"cells of {grid.ncells}; {a.windows} windows of {a.window} s, drift {a.drift} m/s")
     wall = dict.fromkeys(models, 0.0)
+    cpu = dict.fromkeys(models, 0.0)
     switched = 0
     prev = f0.cells[f0.covered(grid.dx * grid.dy)]
     # the first window of each model compiles nothing new (numba cache) but builds the lid's
@@ -125,19 +128,20 @@ def main(argv=None):
         prev = cov
         for name, m in models.items():
             ice = None if name == "open" else (f0 if name == "lid, fixed" else drift)
-            w0 = time.perf_counter()
+            w0, c0 = time.perf_counter(), time.process_time()
             m.advance(t0, t1, ice, None if ice is None else ice.cells)
             wall[name] += time.perf_counter() - w0
+            cpu[name] += time.process_time() - c0
     print(f"cells switching between open and covered (drifting field): {switched} over the run")
     print()
-    print("| model | wall (s) | vs open | explicit (s) | pressure (s) | steps | "
-          "lid solver its/solve | AMG set-ups | set-up (s) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| model | wall (s) | vs open | CPU (s) | CPU vs open | explicit (s) | pressure (s) | "
+          "steps | lid solver its/solve | AMG set-ups | set-up (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name, m in models.items():
         mod = m.model
         s = mod.lid.solver.stats() if mod.lid is not None else mod.solver.stats()
         print(f"| {name} | {wall[name]:.2f} | {wall[name] / wall['open']:.2f} | "
-              f"{mod.timers['explicit']:.2f} | {mod.timers['poisson']:.2f} | {mod.steps} | "
+              f"{cpu[name]:.2f} | {cpu[name] / cpu['open']:.2f} | {mod.timers['explicit']:.2f} | {mod.timers['poisson']:.2f} | {mod.steps} | "
               f"{s['iterations_per_solve']:.2f} | {s['amg_setups']} | {s['time_setup_s']:.2f} |")
     return 0
 
