@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from wave_solver.nonhydrostatic import (kernels, kernels_projection, kernels_records, kernels_weno,
-                                      reference)
+from wave_solver.nonhydrostatic import (kernels, kernels_lid, kernels_projection,
+                                      kernels_records, kernels_weno, reference)
 from wave_solver.nonhydrostatic.grid import NG, SigmaGrid, depth_with_ghosts, sigma_levels
 from wave_solver.nonhydrostatic.poisson import PressureSolver
 
@@ -273,3 +273,32 @@ def test_record_kernels_match_numpy():
     e = ke + pe
     assert np.allclose(sums, [e[1:4, 2:7].sum(), e.sum()], rtol=1e-13, atol=0)
     assert np.allclose(tot, [ke.sum(), pe.sum()], rtol=1e-13, atol=0)
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_lid_central_fluxes_match_numpy(axis):
+    """The lid edge's central fluxes on a random 3-D state and a random set of faces (x or y)
+    against their numpy twin, to the bit; the faces not in the set keep their values."""
+    rng = np.random.default_rng(7 + axis)
+    nx, ny, nz = 9, 6, 4
+    g = SigmaGrid(nx, ny, nz, 0.5, 0.7, 0.0, 0.0, sigma_levels(nz))
+    h = depth_with_ghosts(g, 2.0 + 0.1 * rng.standard_normal((ny, nx)), (W, W, W, W))
+    D = h + 0.05 * rng.standard_normal(h.shape)
+    hf = h - 0.2 * (rng.random(h.shape) < 0.4)
+    U, V, Wv = (0.1 * rng.standard_normal(g.shape3) for _ in range(3))
+    shape = (nz, ny, nx + 1) if axis == 0 else (nz, ny + 1, nx)
+    rows, nf = (ny, nx + 1) if axis == 0 else (nx, ny + 1)
+    edge = rng.random((rows, nf)) < 0.5
+    a, f = np.nonzero(edge)
+    N, T = (U, V) if axis == 0 else (V, U)
+    out = [rng.standard_normal(shape) for _ in range(4)]
+    ref = [o.copy() for o in out]
+    orig = out[0].copy()
+    kernels_lid.central_fluxes(D, hf, N, T, Wv, a, f, axis, NG, 9.81, *out)
+    reference.central_fluxes(D, hf, N, T, Wv, a, f, axis, NG, 9.81, *ref)
+    for o, r in zip(out, ref):
+        assert np.array_equal(o, r)
+    sel = np.zeros(shape[1:], dtype=bool)
+    sel[(a, f) if axis == 0 else (f, a)] = True
+    assert np.all(out[0][:, sel] != orig[:, sel])
+    assert np.array_equal(out[0][:, ~sel], orig[:, ~sel])

@@ -14,9 +14,11 @@ import time
 from numba.core.caching import FunctionCache
 from numba.core.registry import CPUDispatcher
 
-from . import kernels, kernels_poisson, kernels_projection, kernels_records, kernels_weno
+from . import (kernels, kernels_lid, kernels_poisson, kernels_projection, kernels_records,
+               kernels_weno)
 
-MODULES = (kernels, kernels_poisson, kernels_projection, kernels_records, kernels_weno)
+MODULES = (kernels, kernels_lid, kernels_poisson, kernels_projection, kernels_records,
+           kernels_weno)
 
 #: compile time (s) of one kernel: the mean of a cold warm-up on two shared cores
 SECONDS_PER_KERNEL = 10.0

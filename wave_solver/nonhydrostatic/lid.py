@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import kernels, kernels_projection
+from . import kernels, kernels_lid, kernels_projection
 from .grid import NG, SigmaGrid
 from .lid_edge import EdgeIsland
 
@@ -562,31 +562,8 @@ class Lid:
             return
         a, f = np.nonzero(edge) if axis == 0 else np.nonzero(edge.T)
         # a: the row along the other axis, f: the face index along this one
-        ca = a + NG
-        cl, cr = f - 1 + NG, f + NG
-        if axis == 0:
-            at = lambda arr, c: arr[..., ca, c]  # noqa: E731
-            N, T = U, V
-        else:
-            at = lambda arr, c: arr[..., c, ca]  # noqa: E731
-            N, T = V, U
-        FD, FN, FT, FW = faces
-        grav = self.ctx.gravity
-        face = (slice(None), a, f) if axis == 0 else (slice(None), f, a)
-        hl, hr = at(hf, cl), at(hf, cr)
-        dl, dr = at(D, cl), at(D, cr)
-        hfc = 0.5 * (hl + hr)
-        el, er = dl - hl, dr - hr
-        Dl, Dr = el + hfc, er + hfc
-        pl = 0.5 * grav * (el * el + 2 * el * hfc)
-        pr = 0.5 * grav * (er * er + 2 * er * hfc)
-        nl, nr = at(N, cl) / dl, at(N, cr) / dr
-        tl, tr = at(T, cl) / dl, at(T, cr) / dr
-        wl, wr = at(W, cl) / dl, at(W, cr) / dr
-        FD[face] = 0.5 * (Dl * nl + Dr * nr)
-        FN[face] = 0.5 * (Dl * nl * nl + pl + Dr * nr * nr + pr)
-        FT[face] = 0.5 * (Dl * nl * tl + Dr * nr * tr)
-        FW[face] = 0.5 * (Dl * nl * wl + Dr * nr * wr)
+        N, T = (U, V) if axis == 0 else (V, U)
+        kernels_lid.central_fluxes(D, hf, N, T, W, a, f, axis, NG, self.ctx.gravity, *faces)
 
     def _side_pressure(self, D, hf, Un, Vn, dt):
         """The hydrostatic push of a floe side on the open column A next to it (face between

@@ -1,5 +1,5 @@
-"""Plain-numpy twins of the numba kernels (``kernels.py``, ``kernels_projection.py``), written
-for clarity, not speed.
+"""Plain-numpy twins of the numba kernels (``kernels.py``, ``kernels_projection.py``,
+``kernels_lid.py``), written for clarity, not speed.
 
 ``tests/test_nh_kernels.py`` runs both on random states and compares them. The arrays and
 conventions are those of ``kernels.py``.
@@ -288,3 +288,32 @@ def column_energy(D, h, U, V, W, dsig, rho, grav, ng, nx, ny):
     ke = 0.5 * rho * np.tensordot(dsig, q2, axes=1)
     eta = Di - h[sl[1:]]
     return ke, 0.5 * rho * grav * eta * eta
+
+
+def central_fluxes(D, hf, N, T, W, a, f, axis, ng, grav, FD, FN, FT, FW):
+    """Twin of ``kernels_lid.central_fluxes``: the lid edge's central fluxes on the faces f of
+    the rows a (``axis`` 0: x faces, 1: y faces), written into FD, FN, FT, FW."""
+    ca = a + ng
+    cl, cr = f - 1 + ng, f + ng
+    if axis == 0:
+        def at(arr, c):
+            return arr[..., ca, c]
+        face = (slice(None), a, f)
+    else:
+        def at(arr, c):
+            return arr[..., c, ca]
+        face = (slice(None), f, a)
+    hl, hr = at(hf, cl), at(hf, cr)
+    dl, dr = at(D, cl), at(D, cr)
+    hfc = 0.5 * (hl + hr)
+    el, er = dl - hl, dr - hr
+    Dl, Dr = el + hfc, er + hfc
+    pl = 0.5 * grav * (el * el + 2 * el * hfc)
+    pr = 0.5 * grav * (er * er + 2 * er * hfc)
+    nl, nr = at(N, cl) / dl, at(N, cr) / dr
+    tl, tr = at(T, cl) / dl, at(T, cr) / dr
+    wl, wr = at(W, cl) / dl, at(W, cr) / dr
+    FD[face] = 0.5 * (Dl * nl + Dr * nr)
+    FN[face] = 0.5 * (Dl * nl * nl + pl + Dr * nr * nr + pr)
+    FT[face] = 0.5 * (Dl * nl * tl + Dr * nr * tr)
+    FW[face] = 0.5 * (Dl * nl * wl + Dr * nr * wr)
