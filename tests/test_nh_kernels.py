@@ -302,3 +302,30 @@ def test_lid_central_fluxes_match_numpy(axis):
     sel[(a, f) if axis == 0 else (f, a)] = True
     assert np.all(out[0][:, sel] != orig[:, sel])
     assert np.array_equal(out[0][:, ~sel], orig[:, ~sel])
+
+
+@pytest.mark.parametrize("split", [False, True])
+def test_lid_side_pressure_matches_numpy(split):
+    """The floe side's push on the open columns next to covered ones (x and y faces, a random
+    cover with open columns between two covered ones) against its numpy twin, to the bit;
+    only open columns next to a covered one change."""
+    rng = np.random.default_rng(11)
+    nx, ny, nz = 9, 7, 4
+    g = SigmaGrid(nx, ny, nz, 0.5, 0.7, 0.0, 0.0, sigma_levels(nz))
+    h = depth_with_ghosts(g, 2.0 + 0.1 * rng.standard_normal((ny, nx)), (W, W, W, W))
+    cov = (rng.random((ny, nx)) < 0.4).astype(np.int8)
+    hmod = h.copy()
+    hmod[g.interior] -= 0.2 * cov
+    D = h + 0.05 * rng.standard_normal(h.shape)
+    hf = hmod + 0.01 * rng.standard_normal(h.shape)
+    for axis, ds in ((0, g.dx), (1, g.dy)):
+        A = rng.standard_normal(g.shape3)
+        ref, orig = A.copy(), A.copy()
+        kernels_lid.side_pressure(D, hf, hmod, cov, A, axis, NG, 9.81, 0.01, ds, split)
+        reference.side_pressure(D, hf, hmod, cov, ref, axis, NG, 9.81, 0.01, ds, split)
+        assert np.array_equal(A, ref)
+        c = np.pad(cov != 0, 1)
+        near = c[:-2, 1:-1] | c[2:, 1:-1] if axis == 1 else c[1:-1, :-2] | c[1:-1, 2:]
+        changed = np.any(A[(slice(None),) + g.interior] != orig[(slice(None),) + g.interior],
+                         axis=0)
+        assert changed.any() and np.all(near[changed] & (cov[changed] == 0))

@@ -1,5 +1,6 @@
-"""Numba kernel of the ice lid's explicit edge terms (``lid.Lid._central``): the central
-fluxes on the faces next to a covered column. Its numpy twin is ``reference.central_fluxes``.
+"""Numba kernels of the ice lid's explicit edge terms: the central fluxes on the faces next to
+a covered column (``lid.Lid._central``) and the floe side's hydrostatic push on the open
+column beside it (``lid.Lid._side_pressure``). Their numpy twins are in ``reference.py``.
 
 Arrays as in ``kernels.py``: D, hf (ny + 2 ng, nx + 2 ng), the momenta (nz, ny + 2 ng,
 nx + 2 ng); the face-flux arrays (nz, ny, nx + 1) for x faces, (nz, ny + 1, nx) for y faces.
@@ -52,3 +53,40 @@ def central_fluxes(D, hf, N, T, W, a, f, axis, ng, grav, FD, FN, FT, FW):
             FN[k, fj, fi] = 0.5 * (Dl * nl * nl + pl + Dr * nr * nr + pr)
             FT[k, fj, fi] = 0.5 * (Dl * nl * tl + Dr * nr * tr)
             FW[k, fj, fi] = 0.5 * (Dl * nl * wl + Dr * nr * wr)
+
+
+@njit(cache=True)
+def side_pressure(D, hf, hmod, cov, A, axis, ng, grav, dt, ds, split):
+    """The floe side's hydrostatic push on the open column a next to a covered column b
+    (``lid.Lid._side_pressure``), along ``axis`` (0: x, A = D u; 1: y, A = D v): every layer
+    of a gets -s dt g eta_a (hmod_a - hmod_b) / (4 ds) (s = +1 with b after a along the
+    axis, -1 before), eta_a = D - hf of a, less b's (the lid's head) when ``split``. The
+    faces with the open column first are done before the others, as in the twin. ``cov``
+    (ny, nx) interior columns; the rest with ghosts."""
+    ny, nx = cov.shape
+    nz = A.shape[0]
+    n_along = nx if axis == 0 else ny
+    n_across = ny if axis == 0 else nx
+    for s in (1.0, -1.0):
+        for r in range(n_across):
+            for f in range(n_along - 1):
+                if axis == 0:
+                    c0, c1 = cov[r, f] != 0, cov[r, f + 1] != 0
+                else:
+                    c0, c1 = cov[f, r] != 0, cov[f + 1, r] != 0
+                if s > 0 and not (not c0 and c1):
+                    continue
+                if s < 0 and not (c0 and not c1):
+                    continue
+                fa, fb = (f, f + 1) if s > 0 else (f + 1, f)
+                if axis == 0:
+                    ja, ia, jb, ib = r + ng, fa + ng, r + ng, fb + ng
+                else:
+                    ja, ia, jb, ib = fa + ng, r + ng, fb + ng, r + ng
+                eta_a = D[ja, ia] - hf[ja, ia]
+                step = hmod[ja, ia] - hmod[jb, ib]
+                if split:
+                    eta_a = eta_a - (D[jb, ib] - hf[jb, ib])
+                inc = -s * dt * (0.25 * grav * eta_a * step) / ds
+                for k in range(nz):
+                    A[k, ja, ia] += inc

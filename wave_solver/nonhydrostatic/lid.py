@@ -579,31 +579,11 @@ class Lid:
         B's explicit surface. The covered side's momentum goes through the projection."""
         ctx = self.ctx
         g = ctx.grid
-        cov = self.mask != 0
         split = self._hf_split is not None
         for axis in ((0, 1) if g.has_y else (0,)):
-            c = cov if axis == 0 else cov.T
-            hfi = hf[g.interior] if axis == 0 else hf[g.interior].T
-            hmi = self.hmod[g.interior] if axis == 0 else self.hmod[g.interior].T
-            Di = D[g.interior] if axis == 0 else D[g.interior].T
-            A = Un if axis == 0 else Vn
-            ds = g.dx if axis == 0 else g.dy
-            # faces between interior cells f and f + 1 along the axis
-            for sel, s, ia, ib in ((~c[:, :-1] & c[:, 1:], 1.0, 0, 1),
-                                   (c[:, :-1] & ~c[:, 1:], -1.0, 1, 0)):
-                r, f = np.nonzero(sel)
-                if not r.size:
-                    continue
-                fa, fb = f + ia, f + ib  # A (open) and B (covered) along the axis
-                eta_a = Di[r, fa] - hfi[r, fa]
-                step = hmi[r, fa] - hmi[r, fb]
-                if split:  # B's explicit surface carries the lid's head
-                    eta_a = eta_a - (Di[r, fb] - hfi[r, fb])
-                inc = -s * dt * (0.25 * ctx.gravity * eta_a * step) / ds
-                if axis == 0:
-                    A[:, r + NG, fa + NG] += inc[None]
-                else:
-                    A[:, fa + NG, r + NG] += inc[None]
+            kernels_lid.side_pressure(D, hf, self.hmod, self.mask, Un if axis == 0 else Vn,
+                                      axis, NG, ctx.gravity, dt, g.dx if axis == 0 else g.dy,
+                                      split)
 
     def _drag(self, Dn, Un, Vn, dt, cov, weight):
         """Log-law drag of the floe bottom on the top layer (paper eq 6 and eq 9 in the x-y

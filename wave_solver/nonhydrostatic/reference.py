@@ -317,3 +317,27 @@ def central_fluxes(D, hf, N, T, W, a, f, axis, ng, grav, FD, FN, FT, FW):
     FN[face] = 0.5 * (Dl * nl * nl + pl + Dr * nr * nr + pr)
     FT[face] = 0.5 * (Dl * nl * tl + Dr * nr * tr)
     FW[face] = 0.5 * (Dl * nl * wl + Dr * nr * wr)
+
+
+def side_pressure(D, hf, hmod, cov, A, axis, ng, grav, dt, ds, split):
+    """Twin of ``kernels_lid.side_pressure``: the floe side's push on the open columns next to
+    the covered ones ``cov`` along ``axis``, added to A."""
+    ny, nx = cov.shape
+    inner = (slice(ng, ng + ny), slice(ng, ng + nx))
+    c = (cov != 0) if axis == 0 else (cov != 0).T
+    hfi = hf[inner] if axis == 0 else hf[inner].T
+    hmi = hmod[inner] if axis == 0 else hmod[inner].T
+    Di = D[inner] if axis == 0 else D[inner].T
+    for sel, s, ia, ib in ((~c[:, :-1] & c[:, 1:], 1.0, 0, 1),
+                           (c[:, :-1] & ~c[:, 1:], -1.0, 1, 0)):
+        r, f = np.nonzero(sel)
+        fa, fb = f + ia, f + ib
+        eta_a = Di[r, fa] - hfi[r, fa]
+        step = hmi[r, fa] - hmi[r, fb]
+        if split:
+            eta_a = eta_a - (Di[r, fb] - hfi[r, fb])
+        inc = -s * dt * (0.25 * grav * eta_a * step) / ds
+        if axis == 0:
+            A[:, r + ng, fa + ng] += inc[None]
+        else:
+            A[:, fa + ng, r + ng] += inc[None]
