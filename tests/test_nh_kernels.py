@@ -329,3 +329,29 @@ def test_lid_side_pressure_matches_numpy(split):
         changed = np.any(A[(slice(None),) + g.interior] != orig[(slice(None),) + g.interior],
                          axis=0)
         assert changed.any() and np.all(near[changed] & (cov[changed] == 0))
+
+
+@pytest.mark.parametrize("has_y", [False, True])
+def test_lid_drag_matches_numpy(has_y):
+    """The floe bottom's drag on the top layer (random state, cover and ice velocity) against
+    its numpy twin, to the bit: momenta, energy removed and stress; open columns untouched."""
+    rng = np.random.default_rng(13)
+    nx, ny, nz = 9, 6, 4
+    g = SigmaGrid(nx, ny, nz, 0.5, 0.7, 0.0, 0.0, sigma_levels(nz))
+    h = depth_with_ghosts(g, 2.0 + 0.1 * rng.standard_normal((ny, nx)), (W, W, W, W))
+    D = h + 0.05 * rng.standard_normal(h.shape)
+    U, V = (0.1 * rng.standard_normal(g.shape3) * D[None] for _ in range(2))
+    cov = rng.random((ny, nx)) < 0.5
+    uobs = 0.1 * rng.standard_normal((ny, nx, 3))
+    out = [U.copy(), V.copy(), np.empty((ny, nx)), np.empty((ny, nx, 2))]
+    ref = [U.copy(), V.copy(), np.empty((ny, nx)), np.empty((ny, nx, 2))]
+    for o in (out, ref):
+        fn = kernels_lid.drag if o is out else reference.drag
+        fn(D, o[0], o[1], cov, uobs, g.dsig[-1], 1e-3, 0.41, 1025.0, 0.01, has_y, NG, o[2], o[3])
+    for o, r in zip(out, ref):
+        assert np.array_equal(o, r)
+    top = (nz - 1,) + g.interior
+    assert np.all(out[0][top][cov] != U[top][cov]) and np.array_equal(out[0][top][~cov],
+                                                                       U[top][~cov])
+    assert np.all(out[2][cov] > 0.0) and np.all(out[2][~cov] == 0.0)
+    assert np.array_equal(out[1], V) != has_y

@@ -1,11 +1,14 @@
-"""Numba kernels of the ice lid's explicit edge terms: the central fluxes on the faces next to
-a covered column (``lid.Lid._central``) and the floe side's hydrostatic push on the open
-column beside it (``lid.Lid._side_pressure``). Their numpy twins are in ``reference.py``.
+"""Numba kernels of the ice lid's explicit terms: the central fluxes on the faces next to a
+covered column (``lid.Lid._central``), the floe side's hydrostatic push on the open column
+beside it (``lid.Lid._side_pressure``) and the floe bottom's drag on the top layer
+(``lid.Lid._drag``). Their numpy twins are in ``reference.py``.
 
 Arrays as in ``kernels.py``: D, hf (ny + 2 ng, nx + 2 ng), the momenta (nz, ny + 2 ng,
 nx + 2 ng); the face-flux arrays (nz, ny, nx + 1) for x faces, (nz, ny + 1, nx) for y faces.
 """
 from __future__ import annotations
+
+import math
 
 from numba import njit
 
@@ -90,3 +93,41 @@ def side_pressure(D, hf, hmod, cov, A, axis, ng, grav, dt, ds, split):
                 inc = -s * dt * (0.25 * grav * eta_a * step) / ds
                 for k in range(nz):
                     A[k, ja, ia] += inc
+
+
+@njit(cache=True)
+def drag(Dn, Un, Vn, cov, uobs, dsig_top, ks, kappa, rho, dt, has_y, ng, energy, stress):
+    """Log-law drag of the floe bottom on the top layer of the covered columns ``cov``
+    (``lid.Lid._drag``, paper eqs 6 and 9): C_d = [kappa / ln(30 dz / K_s)]^2, dz = dsig_top D
+    (m); the relative velocity to the ice ``uobs`` (m/s) decays by fac = 1 / (1 + dt C_d
+    |u_rel| / dz); u (and v when ``has_y``) of the top layer are updated in place. Writes the
+    kinetic energy removed per area, 0.5 rho dz (|u_rel|^2 - |u_rel'|^2) (J/m^2), into
+    ``energy`` and the stress on the ice rho C_d |u_rel| u_rel fac (Pa) into ``stress``
+    (ny, nx, 2); 0 in open columns."""
+    ny, nx = cov.shape
+    k = Un.shape[0] - 1
+    for j in range(ny):
+        for i in range(nx):
+            if cov[j, i] == 0:
+                energy[j, i] = 0.0
+                stress[j, i, 0] = 0.0
+                stress[j, i, 1] = 0.0
+                continue
+            jj, ii = j + ng, i + ng
+            D = Dn[jj, ii]
+            dz = dsig_top * D
+            cd = (kappa / math.log(max(30.0 * dz / ks, 1.0 + 1e-9))) ** 2
+            ur = Un[k, jj, ii] / D - uobs[j, i, 0]
+            vr = Vn[k, jj, ii] / D - uobs[j, i, 1]
+            sp = math.hypot(ur, vr)
+            fac = 1.0 / (1.0 + dt * cd * sp / dz)
+            if has_y:
+                lost = (ur * ur + vr * vr) * (1.0 - fac * fac)
+            else:  # only u is updated in 2-D
+                lost = ur * ur * (1.0 - fac * fac)
+            energy[j, i] = 0.5 * rho * dz * lost
+            stress[j, i, 0] = rho * cd * sp * ur * fac
+            stress[j, i, 1] = rho * cd * sp * vr * fac
+            Un[k, jj, ii] = (uobs[j, i, 0] + ur * fac) * D
+            if has_y:
+                Vn[k, jj, ii] = (uobs[j, i, 1] + vr * fac) * D

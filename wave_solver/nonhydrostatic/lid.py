@@ -598,28 +598,7 @@ class Lid:
         Runge-Kutta ``weight``, so a step adds the scheme's quadrature over dt."""
         ctx = self.ctx
         g = ctx.grid
-        k = g.nz - 1
-        sl = (k,) + g.interior
-        D = Dn[g.interior]
-        dz = g.dsig[k] * D
-        cd = (KAPPA / np.log(np.maximum(30.0 * dz / self.drag_ks, 1.0 + 1e-9))) ** 2
-        u = Un[sl] / D
-        v = Vn[sl] / D
-        ur = u - self.uobs[..., 0]
-        vr = v - self.uobs[..., 1]
-        sp = np.hypot(ur, vr)
-        fac = 1.0 / (1.0 + dt * cd * sp / dz)
-        fac = np.where(cov, fac, 1.0)
-        un = self.uobs[..., 0] + ur * fac
-        vn = self.uobs[..., 1] + vr * fac
-        if g.has_y:
-            lost = (ur * ur + vr * vr) * (1.0 - fac * fac)
-        else:  # only u is updated in 2-D
-            lost = ur * ur * (1.0 - fac * fac)
-        self.drag_work += weight * float(
-            np.sum(np.where(cov, 0.5 * ctx.density * dz * lost, 0.0))) * g.dx * g.dy
-        self.drag_stress[..., 0] = np.where(cov, ctx.density * cd * sp * ur * fac, 0.0)
-        self.drag_stress[..., 1] = np.where(cov, ctx.density * cd * sp * vr * fac, 0.0)
-        Un[sl] = np.where(cov, un * D, Un[sl])
-        if g.has_y:
-            Vn[sl] = np.where(cov, vn * D, Vn[sl])
+        energy = np.empty((g.ny, g.nx))
+        kernels_lid.drag(Dn, Un, Vn, cov, self.uobs, g.dsig[g.nz - 1], self.drag_ks,
+                         KAPPA, ctx.density, dt, g.has_y, NG, energy, self.drag_stress)
+        self.drag_work += weight * float(np.sum(energy)) * g.dx * g.dy

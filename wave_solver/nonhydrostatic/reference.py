@@ -341,3 +341,30 @@ def side_pressure(D, hf, hmod, cov, A, axis, ng, grav, dt, ds, split):
             A[:, r + ng, fa + ng] += inc[None]
         else:
             A[:, fa + ng, r + ng] += inc[None]
+
+
+def drag(Dn, Un, Vn, cov, uobs, dsig_top, ks, kappa, rho, dt, has_y, ng, energy, stress):
+    """Twin of ``kernels_lid.drag``: the floe bottom's log-law drag on the top layer of the
+    covered columns, in place, with the energy removed per area and the stress on the ice."""
+    ny, nx = cov.shape
+    cov = cov != 0
+    k = Un.shape[0] - 1
+    inner = (slice(ng, ng + ny), slice(ng, ng + nx))
+    sl = (k,) + inner
+    D = Dn[inner]
+    dz = dsig_top * D
+    cd = (kappa / np.log(np.maximum(30.0 * dz / ks, 1.0 + 1e-9))) ** 2
+    ur = Un[sl] / D - uobs[..., 0]
+    vr = Vn[sl] / D - uobs[..., 1]
+    sp = np.hypot(ur, vr)
+    fac = np.where(cov, 1.0 / (1.0 + dt * cd * sp / dz), 1.0)
+    if has_y:
+        lost = (ur * ur + vr * vr) * (1.0 - fac * fac)
+    else:
+        lost = ur * ur * (1.0 - fac * fac)
+    energy[...] = np.where(cov, 0.5 * rho * dz * lost, 0.0)
+    stress[..., 0] = np.where(cov, rho * cd * sp * ur * fac, 0.0)
+    stress[..., 1] = np.where(cov, rho * cd * sp * vr * fac, 0.0)
+    Un[sl] = np.where(cov, (uobs[..., 0] + ur * fac) * D, Un[sl])
+    if has_y:
+        Vn[sl] = np.where(cov, (uobs[..., 1] + vr * fac) * D, Vn[sl])
