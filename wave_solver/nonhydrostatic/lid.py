@@ -7,12 +7,17 @@ and the lid pressure is an unknown of the projection (``kernels_projection``, nz
 column). Under the lid the pressure is split as p = rho g (H - z) + p': the explicit stage sees
 the hydrostatic pressure of the head H = -z_b + ``excess`` (m) through the depth its flux
 kernels run on (``flux_depth``), the projection supplies p', and after each step the solved
-p' moves into the head (``_split_head``).
+p' moves into the head (``_split_head``). Each stage takes the head at its own time
+(``before_stage``): z_b of the lid then, and the excess extrapolated linearly from the last
+two steps' solves, so that the part of the pressure the explicit stage carries is not a step
+behind (the flux kernels' hydrostatic terms and the projection's gradient are different
+discretisations, and the head's lag would show as a heave damping of first order in dt).
 
 The interface ``Model`` calls (``model.FreeSurface`` is the same interface for open water):
 
 - ``before_step(t, state)``: take the lid at time t; True when it covers a column this step;
-- per Runge-Kutta stage: ``flux_depth``, ``edge_fluxes`` (after the flux kernels),
+- per Runge-Kutta stage: ``before_stage``, ``flux_depth``, ``edge_fluxes`` (after the flux
+  kernels),
   ``after_update`` (after the explicit update), ``project`` (the projection);
 - ``end_step``; ``save`` / ``restore`` with the model's state; ``top_pressure`` and
   ``add_pressure`` for the model's pressure fields.
@@ -101,6 +106,12 @@ class Lid:
         self.w = np.zeros(shape)  # m/s, dz_b/dt
         self.uobs = np.zeros(shape + (3,))  # m/s, ice velocity
         self.excess = np.zeros(shape)  # m, the solved lid pressure's head over -z_b
+        # m/s, d(excess)/dt between the last two solves; nan: no solve yet in the column
+        self.excess_rate = np.full(shape, np.nan)
+        self._t_ref = None  # s, the start of the stage whose solve gave the excess
+        self._ex_stage = self.excess  # m, the excess of the running stage
+        self._t_stage = 0.0  # s, the start of the running stage
+        self._head_mean = np.zeros(shape)  # m, the step's stage heads, Runge-Kutta weighted
         self.hmod = ctx.h.copy()  # m, flux depth h - head (ghosts filled)
         self.solver = solver
         self.P = None if solver is None else np.zeros(solver.n)  # dt p / rho, nz + 1 levels
@@ -142,10 +153,14 @@ class Lid:
 
     def _apply(self, t, state, initial=False, fresh=False):
         """Take the lid at time t: a newly covered column gets D = z_b + h (every covered
-        column when ``initial``) and keeps its head; covered columns keep their excess head.
+        column when ``fresh``) and keeps its head; covered columns keep their excess head.
         Unless ``fresh`` (no column covered before) the water a newly covered
         column loses goes to the columns the ice left (``switch_depths``): the water volume is
-        unchanged by cells switching."""
+        unchanged by cells switching. With ``initial`` (a new source, the next window's ice)
+        the columns it keeps covered move by the step of the lid from the old source to the
+        new one at t and keep their gap z_b + h - D, which the kinematic condition closes
+        (``RELAX``): setting them onto the lid would add or remove that water at every
+        window."""
         g = self.ctx.grid
         D, U, V, W = state
         mask, zb, wb, uobs = self.source(t)
@@ -153,8 +168,11 @@ class Lid:
         new = (mask != 0) & (self.mask == 0)
         opened = (mask == 0) & (self.mask != 0)
         level = self.excess.copy()  # m: z_b + the lid's head, the surface it stood for
+        kept = (mask != 0) & (self.mask != 0)
+        zb_old = self.zb.copy()  # the lid at t (``end_step``, ``restore``)
         self.head[...] = np.where(mask != 0, -zb, 0.0)
-        self.excess[...] = np.where((mask != 0) & (self.mask != 0), self.excess, 0.0)
+        self.excess[...] = np.where(kept, self.excess, 0.0)
+        self.excess_rate[...] = np.where(kept, self.excess_rate, np.nan)
         self.mask[...] = mask
         self.zb[...] = zb
         self.w = np.asarray(wb, dtype=np.float64)
@@ -171,7 +189,7 @@ class Lid:
             else:
                 Di[...] = switch_depths(Di, hi, zb, cov, new, opened, level, self.total)
                 if initial:
-                    Di[cov] = zb[cov] + hi[cov]
+                    Di[kept] += zb[kept] - zb_old[kept]
             D[g.interior] = Di
         self._depth(self.head, out=self.hmod)
         self._q0 = D
@@ -263,7 +281,28 @@ class Lid:
                 self.ctx.fill(*state, t)
         if not self.ctx.hydrostatic:
             self._hf_split = self._depth(self.head + self.excess)
+        self._head_mean[...] = 0.0
         return True
+
+    def before_stage(self, t, weight):
+        """The head of the explicit stage from t (s): -z_b of the lid at t plus the excess
+        extrapolated to t from the last two solves (``excess_rate``), into the flux depth;
+        the head, times the stage's Runge-Kutta ``weight``, adds to the step's mean head
+        (the hydrostatic part of the impulse, ``end_step``)."""
+        _, zb, _, _ = self.source(t)
+        self.head[...] = np.where(self.mask != 0, -zb, 0.0)
+        self._t_stage = t
+        if self._hf_split is None:  # hydrostatic: the head alone
+            self._depth(self.head, out=self.hmod)
+            self._head_mean += weight * (self.head + self.excess)
+            return
+        ex = self.excess
+        if self._t_ref is not None:
+            ex = ex + np.where(np.isfinite(self.excess_rate), self.excess_rate, 0.0) * (
+                t - self._t_ref)
+        self._ex_stage = ex
+        self._depth(self.head + ex, out=self._hf_split)
+        self._head_mean += weight * (self.head + ex)
 
     @property
     def flux_depth(self) -> np.ndarray:
@@ -394,8 +433,9 @@ class Lid:
     def end_step(self, dt, P, p_dt) -> np.ndarray:
         """After the step of dt (s): the lid at the step's end (a stage's forward-Euler state
         stands at its stage time plus dt, past the step's end for the last stage of every
-        ``model.RK`` scheme), the hydrostatic part of the impulse, and the solved lid
-        pressure moved into the head (``_split_head``). Returns P of the nz levels below the
+        ``model.RK`` scheme), the hydrostatic part of the impulse (the stages' heads,
+        ``before_stage``), and the solved lid pressure moved into the head
+        (``_split_head``). Returns P of the nz levels below the
         top (``P`` when unchanged)."""
         ctx = self.ctx
         cov = self.mask != 0
@@ -403,8 +443,7 @@ class Lid:
         self.zb[...] = zb
         self.w = np.asarray(wb, dtype=np.float64)
         self.uobs[...] = uobs
-        self.impulse += np.where(cov, ctx.density * ctx.gravity * (self.head + self.excess)
-                                 * dt, 0.0)
+        self.impulse += np.where(cov, ctx.density * ctx.gravity * self._head_mean * dt, 0.0)
         if self._hf_split is None:
             return P
         return self._split_head(p_dt)
@@ -436,7 +475,8 @@ class Lid:
     def save(self) -> dict:
         return {"mask": self.mask.copy(), "head": self.head.copy(), "zb": self.zb.copy(),
                 "P": None if self.P is None else self.P.copy(), "drag_work": self.drag_work,
-                "excess": self.excess.copy(),
+                "excess": self.excess.copy(), "excess_rate": self.excess_rate.copy(),
+                "t_ref": self._t_ref,
                 "faces": None if self.island is None else self._faces(self._q0).copy(),
                 "solver_state": None if self.solver is None else self.solver.save_state()}
 
@@ -444,7 +484,7 @@ class Lid:
         """The state of ``save``; None: the state before any lid (all open, P = 0)."""
         if s is None:
             s = {"mask": 0, "head": 0.0, "zb": 0.0, "P": None, "drag_work": 0.0, "excess": 0.0,
-                 "faces": None, "solver_state": None}
+                 "excess_rate": np.nan, "t_ref": None, "faces": None, "solver_state": None}
         self.mask[...] = s["mask"]
         self.head[...] = s["head"]
         self.zb[...] = s["zb"]
@@ -454,6 +494,9 @@ class Lid:
             self.P = np.zeros(self.solver.n)
         self.drag_work = float(s["drag_work"])
         self.excess[...] = s["excess"]
+        self.excess_rate[...] = s.get("excess_rate", np.nan)  # nan: not known
+        self._t_ref = s.get("t_ref")
+        self._ex_stage = self.excess
         if self.solver is not None:
             self.solver.restore_state(s["solver_state"])
         self._depth(self.head, out=self.hmod)
@@ -490,7 +533,8 @@ class Lid:
     def _split_head(self, p_dt):
         """Move the lid's solved pressure into the head the next step's explicit stage sees.
 
-        The head's change is the solved lid pressure's top level over rho g; the new head is
+        The head's change is the solved lid pressure's top level over rho g (relative to the
+        last stage's head, ``before_stage``); the new head is
         smoothed within the covered columns (1-2-1 along x and y, over covered neighbours
         only: the cell-centred projection does not see an odd-even mode of the head), and P
         is re-based by the change so that the lid pressure is unchanged. Returns P of the nz
@@ -500,7 +544,8 @@ class Lid:
         cov = self.mask != 0
         nl = g.nz + 1
         Pl = self.P.reshape(g.ny, g.nx, nl)
-        tot = np.where(cov, self.excess + Pl[..., -1] / (p_dt * ctx.gravity), 0.0)
+        ex = self._ex_stage
+        tot = np.where(cov, ex + Pl[..., -1] / (p_dt * ctx.gravity), 0.0)
         c = cov.astype(float)
         tx, cx = self.x_halo(tot), self.x_halo(c)
         num = 2.0 * tot + tx[:, :-2] * cx[:, :-2] + tx[:, 2:] * cx[:, 2:]
@@ -518,10 +563,16 @@ class Lid:
             num[lo] += tot[hi] * c[hi]
             den[lo] += c[hi]
             tot = np.where(cov, num / np.maximum(den, 1e-300), 0.0)
-        change = tot - self.excess
+        change = tot - ex
         Pl -= np.where(cov, change * ctx.gravity * p_dt, 0.0)[..., None]
         self.P = Pl.reshape(-1)
+        span = None if self._t_ref is None else self._t_stage - self._t_ref
+        rate = (tot - self.excess) / span if span else np.zeros_like(tot)
+        self.excess_rate[...] = np.where(cov & np.isfinite(self.excess_rate), rate,
+                                         np.where(cov, 0.0, np.nan))
         self.excess[...] = tot
+        self._ex_stage = self.excess
+        self._t_ref = self._t_stage
         return np.ascontiguousarray(Pl[..., :-1]).ravel()
 
     @staticmethod

@@ -113,6 +113,9 @@ class FreeSurface:
     def flux_depth(self):
         return self.model.h
 
+    def before_stage(self, t, weight):
+        pass
+
     def edge_fluxes(self, D, hf, U, V, W, faces):
         pass
 
@@ -334,6 +337,7 @@ class Model:
         D, U, V, W = src
         Dn, Un, Vn, Wn = dst
         t0 = time.perf_counter()
+        top.before_stage(t, weight)
         hf = top.flux_depth
         face_fluxes(D, hf, U, V, W, g, self.g, self.rec, self.codes, self.faces)
         top.edge_fluxes(D, hf, U, V, W, self.faces)

@@ -200,7 +200,8 @@ class Rank:
 
 _FIELDS = ("D", "U", "V", "W", "P")
 #: the lid state's per-column arrays ((ny, nx, ...): ``Lid.get_state``)
-_LID_COLUMNS = ("mask", "head", "zb", "excess", "w", "uobs", "impulse", "drag_stress")
+_LID_COLUMNS = ("mask", "head", "zb", "excess", "excess_rate", "w", "uobs", "impulse",
+                "drag_stress")
 
 
 def _lid_part(lid, G, i0, i1, rank):
