@@ -5,6 +5,7 @@ and error against wall time for the small release against linear theory.
     python benchmarks/bouncing_block.py --small        # resolution scan, small release (~12 min)
     python benchmarks/bouncing_block.py --paper        # 0.2 m release, rigid and lammps (~20 min)
     python benchmarks/bouncing_block.py --forced       # forced heave, no coupling (~7 min)
+    python benchmarks/bouncing_block.py --step         # forced heave against the wave step (~2 min)
     python benchmarks/bouncing_block.py --run H5 ...   # analyse finished runs (no simulation)
 
 Every run goes through the CLI (``waveice run SCENE --set ...``) into a temporary folder (or
@@ -26,7 +27,12 @@ natural period 3.7316 s, in the small scene's sponged tank; the vertical force a
 period is fitted by F0 + F_s sin(omega t) + F_c cos(omega t), and with z = A sin(omega t) and
 F = F0 - C z - A33 z'' - B33 z' (C = rho g A_wp) the solver's A33 = (F_s / A + C) / omega^2 and
 B33 = -F_c / (A omega), beside linear theory's (``wave_solver.analytic.heave``). This separates
-the fluid solve's error from the coupling's.
+the fluid solve's error from the coupling's. The force recorded at a window's end is the
+window's mean lid force, so the fit is of the window means of 1, sin and cos.
+
+Wave step (``--step``): the same forced heave at 5 m cells, 3 layers, on the lid scenes'
+numerics (MUSCL-TVD, SSP-RK2), T = 5 s, with windows (= wave steps) of 0.1 .. 0.0125 s: the
+order of the lid's time error in A33 and B33.
 """
 from __future__ import annotations
 
@@ -336,14 +342,60 @@ def forced(workdir: Path, rows=FORCED_ROWS, periods: float = 4.0):
             t = f["wave/object0/time"][:]
             F = f["wave/object0/force"][:, 2]
             wall = float(f.attrs["wall_time_total"])
-        m = t >= T
-        X = np.column_stack([np.ones(m.sum()), np.sin(w * t[m]), np.cos(w * t[m])])
-        c, *_ = np.linalg.lstsq(X, F[m], rcond=None)
-        A33 = (c[1] / amp + C) / w ** 2
-        B33 = -c[2] / (amp * w)
+        A33, B33 = fit_heave(t, F, w, amp, C, T)
         out.append({"cells": n, "layers": nz, "A33": A33, "B33": B33, "wall": wall})
         print(f"| {n} x {n} | {dx:.3g} | {nz} | {A33:.0f} | {100 * (A33 / A_l - 1):+.1f}% | "
               f"{B33:.0f} | {100 * (B33 / B_l - 1):+.1f}% | {wall:.0f} |", flush=True)
+    return out
+
+
+def fit_heave(t, F, w, amp, C, t_start):
+    """A33 (kg) and B33 (kg/s) of the forced heave z = amp sin(w t) from the window-mean
+    vertical forces F (N) recorded at the window ends t (s; the first window starts at 0),
+    fitted from t_start on: F = F0 - C z - A33 z'' - B33 z' averaged over each window."""
+    t0 = np.concatenate([[0.0], t[:-1]])
+    m = (t0 >= t_start - 1e-9) & (t > t0)
+    a, b = t0[m], t[m]
+    X = np.column_stack([np.ones(m.sum()), (np.cos(w * a) - np.cos(w * b)) / (w * (b - a)),
+                         (np.sin(w * b) - np.sin(w * a)) / (w * (b - a))])
+    c, *_ = np.linalg.lstsq(X, F[m], rcond=None)
+    return (c[1] / amp + C) / w ** 2, -c[2] / (amp * w)
+
+
+def step_scan(workdir: Path, steps=(0.1, 0.05, 0.025, 0.0125), T: float = 5.0):
+    """Forced heave at 5 m cells against the wave step (module docstring): A33 and B33 per
+    step, and the order of their change between successive halvings."""
+    from wave_solver.analytic.heave import bouncing_block_small
+
+    lin = bouncing_block_small()
+    d, C, amp = lin["d"], lin["C"], 0.02
+    w = 2 * math.pi / T
+    print(f"forced heave at 5 m cells, MUSCL-TVD + SSP-RK2, amplitude {amp} m, period {T} s")
+    print("| wave step s | A33 kg | B33 kg/s | wall s |")
+    print("|---|---|---|---|")
+    out = []
+    for dt in steps:
+        p = workdir / f"step_{dt}.toml"
+        p.write_text(FORCED.format(duration=4.0 * T, n=20, dx=5.0, layers=3, draft=d,
+                                   amp=amp, period=T))
+        h5 = workdir / f"step_{dt}.h5"
+        rc, tail = run(str(p), [f"time.dt_max={dt}", "wave.nonhydrostatic.reconstruction=muscl",
+                                "wave.nonhydrostatic.time_order=2"], h5)
+        if rc != 0:
+            print(f"| {dt} | exit {rc}: {tail} |||")
+            continue
+        with h5py.File(h5) as f:
+            A33, B33 = fit_heave(f["wave/object0/time"][:], f["wave/object0/force"][:, 2], w,
+                                 amp, C, T)
+            wall = float(f.attrs["wall_time_total"])
+        out.append({"dt": dt, "A33": A33, "B33": B33})
+        print(f"| {dt} | {A33:.0f} | {B33:.0f} | {wall:.0f} |", flush=True)
+    for key in ("A33", "B33"):
+        v = [r[key] for r in out]
+        orders = [math.log2(abs(v[i] - v[i + 1]) / abs(v[i + 1] - v[i + 2]))
+                  for i in range(len(v) - 2) if v[i + 1] != v[i + 2]]
+        print(f"{key}: order of the step error between halvings "
+              f"{', '.join(f'{o:.2f}' for o in orders)}")
     return out
 
 
@@ -354,6 +406,7 @@ def main(argv=None):
     ap.add_argument("--lammps", action="store_true", help="--small: add the lammps rows")
     ap.add_argument("--paper", action="store_true")
     ap.add_argument("--forced", action="store_true")
+    ap.add_argument("--step", action="store_true", help="forced heave against the wave step")
     ap.add_argument("--run", nargs="+", help="analyse finished runs (HDF5) instead")
     ap.add_argument("--keep", help="folder for the runs' HDF5 files (default: temporary)")
     a = ap.parse_args(argv)
@@ -369,6 +422,8 @@ def main(argv=None):
             ice_only(work)
         if a.forced:
             forced(work)
+        if a.step:
+            step_scan(work)
         if a.small:
             res = scan(SMALL_ROWS + (LAMMPS_ROWS if a.lammps else []), work)
             print("small release (0.05 m), against linear theory (Cummins, Yeung 1981):")

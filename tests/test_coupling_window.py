@@ -6,9 +6,10 @@ ahead of it) instead of its window mean, and holding the iterate's end velocity 
 whole window (a half-window lead that acts through the added mass). The check is the first
 half-cycle ratio |a1 / a0| of the rigid smoke block at three windows
 (benchmarks/README_bouncing.md). A run takes one wave step per window, so the wave solver's
-own time step changes with it: under the lid its heave damping grows with the step (with
-the step held inside the windows the ratio does not change with the window), so the ratio
-rises as the window shrinks; a negative window damping would reverse that order.
+own time step changes with it: the lid's heave damping has a step error of order above one
+(with the step held inside the windows the ratio does not change with the window), so the
+ratio rises as the window shrinks, by less at each halving; a negative window damping would
+reverse that order.
 """
 import subprocess
 import sys
@@ -37,8 +38,9 @@ def _first_ratio(tmp_path, window):
 
 def test_heave_damping_converges_with_the_window(tmp_path):
     r = [_first_ratio(tmp_path, w) for w in (0.19, 0.1, 0.05)]
-    # measured 0.49, 0.59, 0.68 (with the split on the lid one step ahead: 0.74, 0.72, 0.75)
+    # measured 0.622, 0.669, 0.695; the wave step held at 0.025 s: 0.701, 0.701, 0.700
     assert r[0] < r[1] < r[2] < 0.86, r  # a window error shows as a ratio near or above 0.9
+    assert r[2] - r[1] < 0.7 * (r[1] - r[0]), r  # the step error shrinks faster than dt
 
 
 def _slab(frac_last, w=0.0):
@@ -80,3 +82,56 @@ def test_implicit_passes_of_a_window_keep_one_covered_set():
     b.restore()
     b.advance(0.05, 0.1, _slab(0.49), want)
     assert b.model.lid_mask[0, 29] == 0
+
+
+def _lid_windows(window, dt, t_end=0.6, w=0.05):
+    """The smoke tank with a 2 x 2-cell lid heaving at the constant velocity w (m/s), handed
+    over as implicit-coupling ice fields every window of ``window`` s with the wave step
+    held at ``dt`` s: the window-mean lid force (N) at every 0.1 s and the water volume
+    (m^3) before and after."""
+    import numpy as np
+
+    from coupler.config import load_scene
+    from coupler.fields import IceFields
+    from wave_solver.nonhydrostatic.backend import NonhydrostaticWaves
+
+    b = NonhydrostaticWaves(load_scene(SCENE))
+    b.initialize()
+    b.model.dt_max = dt
+    cells = np.array([27, 28, 35, 36])  # x, y in 15..25 m of the 40 m tank
+
+    def ice(t):
+        z = -0.8976 + w * t
+        vel = np.zeros((cells.size, 3))
+        vel[:, 2] = w
+        return IceFields(cells=cells, z_t=np.full(4, z + 1.0), z_b=np.full(4, z),
+                         volume=np.full(4, 25.0), velocity=vel,
+                         acceleration=np.zeros((4, 3)))
+
+    n = int(round(0.1 / window))  # windows per 0.1 s
+    b.advance(0.0, window, ice(0.0), None)  # the first cover displaces the water
+    v0 = b.model.volume()
+    impulse = []
+    for k in range(1, int(round(t_end / window))):
+        b.advance(k * window, (k + 1) * window, ice((k + 1) * window), None,
+                  ice_time=(k + 1) * window)
+        impulse.append(float(b.model.lid.impulse[b.model.lid_mask != 0].sum()) * 25.0)
+    forces = np.add.reduceat(impulse[n - 1:], np.arange(0, len(impulse) - n + 1, n)) / 0.1
+    return forces, v0, b.model.volume()
+
+
+def test_a_window_of_one_wave_step_agrees_with_a_window_of_two():
+    """A lid moving at constant velocity, handed over anew every window (as implicit
+    coupling does), behaves the same whether a window takes one wave step or two of the same
+    length: the columns it keeps covered keep their water (their gap to the lid, which the
+    kinematic condition closes) when a window starts, so the water volume is kept and the
+    lid force does not depend on where the windows fall. Setting those columns onto the new
+    lid at every window start moved the force of the one-step windows away from the two-step
+    ones and added or removed water every window."""
+    import numpy as np
+
+    f2, v0_2, v1_2 = _lid_windows(0.1, 0.05)
+    f1, v0_1, v1_1 = _lid_windows(0.05, 0.05)
+    assert abs(v1_1 - v0_1) < 1e-9 * v0_1 and abs(v1_2 - v0_2) < 1e-9 * v0_2
+    assert f1.size == f2.size == 5
+    assert np.abs(f1 - f2).max() < 1e-6 * np.abs(f2).max(), (f1, f2)
