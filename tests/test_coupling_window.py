@@ -135,3 +135,78 @@ def test_a_window_of_one_wave_step_agrees_with_a_window_of_two():
     assert abs(v1_1 - v0_1) < 1e-9 * v0_1 and abs(v1_2 - v0_2) < 1e-9 * v0_2
     assert f1.size == f2.size == 5
     assert np.abs(f1 - f2).max() < 1e-6 * np.abs(f2).max(), (f1, f2)
+
+
+FORCED = """
+[scene]
+name = "forced_heave_step"
+duration = 10.0
+[time]
+dt_max = 0.1
+[grid]
+nx = 20
+ny = 20
+dx = 5.0
+dy = 5.0
+depth = 5.0
+[wave]
+backend = "nonhydrostatic"
+[wave.nonhydrostatic]
+layers = 3
+reconstruction = "muscl"
+time_order = 2
+sponge_west = 20.0
+sponge_east = 20.0
+sponge_south = 20.0
+sponge_north = 20.0
+sponge_rate = 2.0
+[[wave.nonhydrostatic.objects]]
+motion = "heave"
+x0 = 45.0
+x1 = 55.0
+y0 = 45.0
+y1 = 55.0
+draft = 0.8976
+amplitude = 0.02
+period = 5.0
+"""
+
+
+def _forced_a33(dt):
+    """Added mass (kg) of the block heaving at 0.02 m, T = 5 s, under the lid with wave steps
+    of dt (s): the window-mean lid force of each step over the second period, fitted as in
+    ``benchmarks/bouncing_block.py --step``."""
+    import math
+
+    import numpy as np
+
+    from coupler.config import scene_from_text
+    from wave_solver.nonhydrostatic import objects
+    from wave_solver.nonhydrostatic.backend import model_from_scene
+
+    sc = scene_from_text(FORCED)
+    m = model_from_scene(sc)
+    m.set_lid(objects.ObjectLid(m.grid, sc.wave.params.objects))
+    n = int(round(10.0 / dt))
+    t1 = (np.arange(n) + 1) * dt
+    F = np.zeros(n)
+    for k in range(n):
+        m.lid.impulse[...] = 0.0
+        m.advance_to(t1[k])
+        F[k] = m.lid.impulse[m.lid.mask != 0].sum() * 25.0 / dt
+    w = 2 * math.pi / 5.0
+    sel = t1 > 5.0
+    a, b = t1[sel] - dt, t1[sel]
+    X = np.column_stack([np.ones(a.size), (np.cos(w * a) - np.cos(w * b)) / (w * dt),
+                         (np.sin(w * b) - np.sin(w * a)) / (w * dt)])
+    c, *_ = np.linalg.lstsq(X, F[sel], rcond=None)
+    return (c[1] / 0.02 + 1025.0 * 9.81 * 100.0) / w ** 2
+
+
+def test_lid_added_mass_converges_with_the_wave_step():
+    """The explicit stages take the lid's head at their own time (``lid.Lid.before_stage``):
+    the forced block's added mass at wave steps of 0.1 and 0.05 s agrees to 0.3 %. With the
+    head of the step's start in every stage the two differed by 2 %."""
+    a1, a2 = _forced_a33(0.1), _forced_a33(0.05)
+    assert a2 > 5e5  # the added mass of the 5 m cells, some 3 times linear theory's
+    assert abs(a1 - a2) < 3e-3 * a2, (a1, a2)
