@@ -137,70 +137,32 @@ def test_a_window_of_one_wave_step_agrees_with_a_window_of_two():
     assert np.abs(f1 - f2).max() < 1e-6 * np.abs(f2).max(), (f1, f2)
 
 
-FORCED = """
-[scene]
-name = "forced_heave_step"
-duration = 10.0
-[time]
-dt_max = 0.1
-[grid]
-nx = 20
-ny = 20
-dx = 5.0
-dy = 5.0
-depth = 5.0
-[wave]
-backend = "nonhydrostatic"
-[wave.nonhydrostatic]
-layers = 3
-reconstruction = "muscl"
-time_order = 2
-sponge_west = 20.0
-sponge_east = 20.0
-sponge_south = 20.0
-sponge_north = 20.0
-sponge_rate = 2.0
-[[wave.nonhydrostatic.objects]]
-motion = "heave"
-x0 = 45.0
-x1 = 55.0
-y0 = 45.0
-y1 = 55.0
-draft = 0.8976
-amplitude = 0.02
-period = 5.0
-"""
-
-
 def _forced_a33(dt):
     """Added mass (kg) of the block heaving at 0.02 m, T = 5 s, under the lid with wave steps
-    of dt (s): the window-mean lid force of each step over the second period, fitted as in
-    ``benchmarks/bouncing_block.py --step``."""
+    of dt (s), on the lid scenes' numerics: the window-mean lid force of each step over the
+    second period, fitted as ``benchmarks/bouncing_block.py --step`` does."""
     import math
 
     import numpy as np
 
+    from benchmarks.bouncing_block import FORCED, fit_heave
     from coupler.config import scene_from_text
     from wave_solver.nonhydrostatic import objects
     from wave_solver.nonhydrostatic.backend import model_from_scene
 
-    sc = scene_from_text(FORCED)
+    sc = scene_from_text(FORCED.format(duration=10.0, n=20, dx=5.0, layers=3, draft=0.8976,
+                                       amp=0.02, period=5.0),
+                         overrides=("wave.nonhydrostatic.reconstruction=muscl",
+                                    "wave.nonhydrostatic.time_order=2"))
     m = model_from_scene(sc)
     m.set_lid(objects.ObjectLid(m.grid, sc.wave.params.objects))
-    n = int(round(10.0 / dt))
-    t1 = (np.arange(n) + 1) * dt
-    F = np.zeros(n)
-    for k in range(n):
+    t1 = (np.arange(int(round(10.0 / dt))) + 1) * dt
+    F = np.zeros(t1.size)
+    for k in range(t1.size):
         m.lid.impulse[...] = 0.0
         m.advance_to(t1[k])
         F[k] = m.lid.impulse[m.lid.mask != 0].sum() * 25.0 / dt
-    w = 2 * math.pi / 5.0
-    sel = t1 > 5.0
-    a, b = t1[sel] - dt, t1[sel]
-    X = np.column_stack([np.ones(a.size), (np.cos(w * a) - np.cos(w * b)) / (w * dt),
-                         (np.sin(w * b) - np.sin(w * a)) / (w * dt)])
-    c, *_ = np.linalg.lstsq(X, F[sel], rcond=None)
-    return (c[1] / 0.02 + 1025.0 * 9.81 * 100.0) / w ** 2
+    return fit_heave(t1, F, 2 * math.pi / 5.0, 0.02, 1025.0 * 9.81 * 100.0, 5.0)[0]
 
 
 def test_lid_added_mass_converges_with_the_wave_step():
