@@ -143,8 +143,11 @@ def grid_potential(omega, h, b, d, dx, dz, mode, margin=4.0, rho=1025.0, g=9.81,
     x = b + margin (m). Returns (A (kg/m), B (kg/m/s), radiated amplitude per unit motion
     amplitude); A and B for heave (bottom force) and sway (side force), NaN for tilt.
     ``corner``: the two faces that end at the body's corner (under it and beside it) carry
-    the conductance factors of ``nonhydrostatic.corner`` (exact on the corner's singular
-    flow); False: plain two-point fluxes."""
+    the conductance factors f of ``nonhydrostatic.corner`` on the part of the potential that
+    is not the corner's regular flow, flux w [f delta phi - (f - 1) delta phi_r] with
+    phi_r = U_s X + W_c Z (the body's side and bottom velocities at the corner, whose
+    two-point flux is exact already): exact on phi_r plus the singular flow; False: plain
+    two-point fluxes."""
     import scipy.sparse as sp
     import scipy.sparse.linalg as spl
 
@@ -186,6 +189,14 @@ def grid_potential(omega, h, b, d, dx, dz, mode, margin=4.0, rho=1025.0, g=9.81,
             vals += [np.array([w, w])]
             diag[i0, m0] -= w
             diag[i1, m1] -= w
+        # the regular flow's differences across the two faces: U_s dx under the corner,
+        # W_c dz beside it (per unit motion amplitude; tilt: w = x on the bottom)
+        u_s = 1.0 if mode == "sway" else 0.0
+        w_c = {"heave": 1.0, "tilt": nbx * dx}.get(mode, 0.0)
+        for (i0, m0), (i1, m1), c in (((nbx - 1, kc - 1), (nbx, kc - 1), (fx - 1.0) * dz * u_s),
+                                      ((nbx, kc - 1), (nbx, kc), (fz - 1.0) * dx * w_c)):
+            rhs[i0, m0] += c
+            rhs[i1, m1] -= c
     diag[:, -1] += K * dx / (1.0 - K * dz / 2.0)  # free surface (body cells are not fluid)
     diag[-1, :] += 1j * k0 * dz / (1.0 - 1j * k0 * dx / 2.0)  # outgoing wave
     if mode != "heave":

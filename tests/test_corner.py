@@ -40,23 +40,31 @@ def test_square_cells_factor_is_the_cube_root_of_two():
         assert corner.factor((h, 0.0), (0.0, 0.0), st) == pytest.approx(2 ** (1 / 3))
 
 
-@pytest.mark.parametrize("mode", ["heave", "tilt"])
+#: (plain two-point fluxes at 20 cells per L, with the factors at 20 and at 40): bands of the
+#: error (heave: added mass A; tilt, sway: the radiated wave)
+FV_BANDS = {"heave": ((0.15, 0.19), 0.07, 0.025),
+            "tilt": ((-0.16, -0.12), 0.06, 0.01),
+            "sway": ((0.06, 0.09), 0.01, 0.005)}
+
+
+@pytest.mark.parametrize("mode", sorted(FV_BANDS))
 def test_corner_factors_cut_the_finite_volume_error(mode):
-    """The linear problem on the model's 20 cells per L (dx = 0.261 m, dz = 0.05 m), T = 2 s:
-    with the two corner faces' factors heave's added mass within 9 % (plain two-point
-    fluxes: +16.9 %) and the tilting bottom's wave within 10 % (plain: -13.9 %)."""
+    """The linear problem on the model's cells (20 and 40 per L: dx = 0.261, 0.130 m, dz =
+    0.05 m), T = 2 s: with the corner faces' factors on the part that is not the regular
+    corner flow, heave's added mass is within 7 % at 20 cells per L and 2.5 % at 40 (plain
+    two-point fluxes: +16.9 % at 20), the tilting bottom's wave within 6 % and 1 % (plain:
+    -13.9 % at 20), the swaying side's within 1 % and 0.5 % (plain: +7.2 % at 20)."""
     g, h = 9.81, 1.0
-    dx = 2 * math.pi / forcing.wavenumber(math.pi, h, g) / 20
-    b = 0.5 * 4 * dx
-    ref = radiation(math.pi, h, b, 0.3, mode, g=g)
+    plain, at20, at40 = FV_BANDS[mode]
     err = {}
-    for c in (False, True):
+    for cells, c in ((20, False), (20, True), (40, True)):
+        dx = 2 * math.pi / forcing.wavenumber(math.pi, h, g) / cells
+        b = 0.5 * int(round(1.0 / dx)) * dx
+        ref = radiation(math.pi, h, b, 0.3, mode, g=g)
         A, B, wave = grid_potential(math.pi, h, b, 0.3, dx, 0.05, mode, corner=c)
-        err[c] = A / ref["A"] - 1 if mode == "heave" else wave / ref["eta_ratio"] - 1
-    if mode == "heave":
-        assert 0.15 < err[False] < 0.19 and abs(err[True]) < 0.09, err
-    else:
-        assert -0.16 < err[False] < -0.12 and abs(err[True]) < 0.10, err
+        err[cells, c] = A / ref["A"] - 1 if mode == "heave" else wave / ref["eta_ratio"] - 1
+    assert plain[0] < err[20, False] < plain[1], err
+    assert abs(err[20, True]) < at20 and abs(err[40, True]) < at40, err
 
 
 def test_floe_sides_of_the_staggered_edge_carry_mirrored_corner_factors():
@@ -90,3 +98,15 @@ def test_floe_sides_of_the_staggered_edge_carry_mirrored_corner_factors():
     assert set(by) == {(6, 4), (5, 3), (9, 4), (10, 3)}  # covered top layer; open layer 3
     assert by[(6, 4)] == pytest.approx(by[(9, 4)], rel=1e-12) and by[(6, 4)] > 1.0
     assert by[(5, 3)] == pytest.approx(by[(10, 3)], rel=1e-12) and by[(5, 3)] > 1.0
+
+
+def test_sloshing_past_a_fixed_block_keeps_its_energy_in_the_linear_regime():
+    """The sloshing basin of ``cases.lid_sloshing`` (a = 1 mm, 5 layers) with the block where
+    the flow passes under it (the node): the wave energy changes by under 1 % from the first
+    to the fifth period at dx = 0.1 m, and by less than at dx = 0.2 m (measured -0.0128 at
+    0.2 m, -0.0086 at 0.1 m, -0.0025 at 0.05 m, +0.00002 at 0.025 m:
+    benchmarks/README_coupled.md)."""
+    from cases.lid_sloshing import energy_change
+    coarse, _ = energy_change(30, "node")
+    fine, _ = energy_change(60, "node")
+    assert abs(fine) < 0.01 and abs(fine) < 0.8 * abs(coarse), (coarse, fine)
