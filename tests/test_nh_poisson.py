@@ -73,27 +73,30 @@ def test_line_smoother_needs_fewer_iterations_than_point_smoother():
         (s_new.last_iterations, s_old.last_iterations)
 
 
-def test_vertical_ratio_and_line_smoother_at_any_ratio():
-    """vertical_ratio grows as dx^2 / dz^2 (the sigma Laplacian's vertical over horizontal
-    couplings; measured 1.15 at dx = 2 m, 5 layers in 5 m). The line smoother is taken at any
-    ratio: from a zero guess to 1e-10 it needs no more iterations than point Gauss-Seidel on
-    the same hierarchy, also where the ratio is small (measured 13 against 18 at dx = 0.25 m,
-    9 against 10 at 0.5 m, 6 against 7 at 2 m)."""
-    ratio, its = {}, {}
-    for dx in (0.25, 0.5, 2.0, 4.0):
+def test_vertical_ratio_and_smoother_choice():
+    """vertical_ratio (the sigma Laplacian's couplings within columns over those between
+    them) is smallest where the cells are about as wide as the layers are thick (measured
+    0.08 at dx = 1 m, 5 layers in 5 m; 0.37 at 0.5 m, 1.15 at 2 m) and grows as dx^2 / dz^2
+    beyond. From LINE_THRESHOLD up the line smoother is taken and needs no more iterations
+    than point Gauss-Seidel on the same hierarchy from a zero guess to 1e-10 (measured 13
+    against 18 at dx = 0.25 m, 9 against 10 at 0.5 m, 6 against 7 at 2 m); below it (dx =
+    1 m) point Gauss-Seidel is taken, which needs no more iterations than the lines there."""
+    from wave_solver.nonhydrostatic.poisson import LINE_THRESHOLD
+    ratio, its, line = {}, {}, {}
+    for dx in (0.25, 0.5, 1.0, 2.0, 4.0):
         st = state(dx=dx, nz=5)
         s = solver(st, "amg_line", tol=1e-10)
         s.solve(np.zeros(s.n), 0.0)
-        assert s.line
-        ratio[dx] = s.vertical_ratio
+        ratio[dx], line[dx] = s.vertical_ratio, s.line
         p = solver(st, "amg_line", tol=1e-10)
         p._setup(p.matrix())
-        p.line = False
+        p.line = not s.line
         p.solve(np.zeros(p.n), 0.0)
-        its[dx] = (s.last_iterations, p.last_iterations)
+        its[dx] = (s.last_iterations, p.last_iterations)  # (the chosen, the other)
     assert ratio[4.0] / ratio[2.0] == pytest.approx(4.0, rel=0.35)
-    assert ratio[0.5] < 0.5 <= ratio[2.0]
-    assert all(line <= point for line, point in its.values()), its
+    assert ratio[1.0] < LINE_THRESHOLD <= min(ratio[0.25], ratio[0.5], ratio[2.0])
+    assert line == {0.25: True, 0.5: True, 1.0: False, 2.0: True, 4.0: True}
+    assert all(chosen <= other for chosen, other in its.values()), its
     assert its[0.25][0] < its[0.25][1], its
 
 

@@ -86,8 +86,8 @@ class NonhydrostaticParams:
                                 doc="amg: Krylov (BiCGStab) preconditioned by smoothed-"
                                 "aggregation AMG (hierarchy from pyamg, cycles in numba); "
                                 "amg_line: the same with vertical-line Gauss-Seidel on the "
-                                "finest level and an initial guess from the last solutions "
-                                "(least residual); "
+                                "finest level where the columns are strongly coupled and an "
+                                "initial guess from the last solutions (least residual); "
                                 "pyamg: amg all in pyamg; banded: exact banded LU for 2-D "
                                 "flumes (ny = 1, x not periodic); direct: sparse LU "
                                 "(SuperLU); auto: banded where it applies, else amg_line.")

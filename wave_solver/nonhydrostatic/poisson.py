@@ -15,10 +15,12 @@ it is built once; only ``data`` changes (through D). Solvers:
 * ``amg_line``: the same BiCGStab and SA hierarchy with two changes that cut the work per
   solve. (1) Vertical-line smoothing on the finest level: each column's tridiagonal block
   is solved exactly (Thomas) inside a block Gauss-Seidel sweep over the columns
-  (``hybrid_gauss_seidel``), at about the cost of a point sweep, robust where the vertical
-  coupling dominates and no slower to converge where it does not (``vertical_ratio``, sum
-  |a_ij| within columns over sum |a_ij| between columns, is kept as a diagnostic); point
-  Gauss-Seidel only until the next rebuild after a column block turned singular.
+  (``hybrid_gauss_seidel``), where ``vertical_ratio`` (sum |a_ij| within columns over sum
+  |a_ij| between columns) is at least ``LINE_THRESHOLD`` when the hierarchy is built: there
+  it needs fewer iterations than point Gauss-Seidel; below, where the columns are weakly
+  coupled (cells about as wide as the layers are thick), it needs as many at a higher cost
+  per sweep, and point Gauss-Seidel is used. Point Gauss-Seidel also until the next rebuild
+  after a column block turned singular.
   (2) The initial guess of least residual in the span of the last ``history`` (6)
   solutions (``mr_guess``; Fischer 1998, projection onto previous solutions), which
   contains the model's guess. The hierarchy is rebuilt when the residual reduction per
@@ -51,6 +53,9 @@ from .grid import SigmaGrid
 from .kernels_poisson import (SWEEP_ROWS, _dot, bicgstab, csr_diagonal, line_factor, mr_guess,
                               parallel_to, vertical_ratio)
 
+#: ``amg_line`` smooths the finest level by vertical lines where ``vertical_ratio`` is at least
+#: this (benchmarks/README_wave.md, "3-D pressure solve")
+LINE_THRESHOLD = 0.2
 #: seed of the random start vectors of pyamg's set-up (``sa_hierarchy``)
 AMG_SEED = 20180101
 #: ``PressureSolver.ml`` of a hierarchy restored in packed form only (``set_state``)
@@ -294,7 +299,7 @@ class PressureSolver:
         self.ml = sa_hierarchy(A.copy())
         self._pack(self.ml)
         self.vertical_ratio = vertical_ratio(A.indptr, A.indices, A.data, self.n, self.levels)
-        self.line = True
+        self.line = self.vertical_ratio >= LINE_THRESHOLD
         self.time_setup += time.perf_counter() - t0
         self.setups += 1
         self._since = 0
