@@ -179,9 +179,34 @@ class Authenticator:
         self.log = log
         self.denied = 0
         self._seen: set = set()
-        self._auth = ThreadAuthenticator(context)
-        self._auth.start()
+        self._auth = self._start(ThreadAuthenticator, context)
         self._auth.configure_curve_callback(self.DOMAIN, credentials_provider=self)
+
+    @staticmethod
+    def _start(factory, context, wait: float = 2.0):
+        """A started ZAP handler. The context has one ZAP endpoint, and the previous hub's
+        handler releases it only when the context's reaper has closed its socket (or, for a
+        hub never closed, when it is collected): binding meanwhile fails with EADDRINUSE, so
+        the bind is retried for up to ``wait`` s."""
+        import gc
+        import time
+
+        import zmq
+
+        end = time.monotonic() + wait
+        while True:
+            auth = factory(context)
+            try:
+                auth.start()
+                return auth
+            except zmq.ZMQError as exc:
+                if auth.zap_socket is not None:
+                    auth.zap_socket.close(linger=0)
+                    auth.zap_socket = None
+                if exc.errno != zmq.EADDRINUSE or time.monotonic() > end:
+                    raise
+                gc.collect()
+                time.sleep(0.05)
 
     def callback(self, domain: str, key: bytes) -> bool:
         z85 = key.decode() if isinstance(key, bytes) else str(key)

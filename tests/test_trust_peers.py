@@ -195,3 +195,31 @@ def test_keygen_files_are_private_and_a_wrong_role_key_is_refused(tmp_path):
     r = run_cli("component", "ice", "--coordinator", "tcp://127.0.0.1:1", "--keyfile", bad,
                 timeout=60)
     assert r.returncode == 2 and "not a component key file" in r.stderr
+
+
+def test_a_second_zap_handler_waits_for_the_first_to_release_the_endpoint():
+    """A context has one ZAP endpoint: a hub's handler started while the previous one still
+    holds it (closing, or not yet collected) binds once it is released, within the wait
+    (here the first is stopped 0.3 s later), and gives EADDRINUSE when it is not."""
+    import threading
+
+    import zmq
+
+    from coupler.security import Authenticator
+
+    ctx = zmq.Context()
+    keys = RunKeys.generate(curve=True)
+    first = Authenticator(ctx, keys)
+    try:
+        from zmq.auth.thread import ThreadAuthenticator
+        with pytest.raises(zmq.ZMQError) as err:
+            Authenticator._start(ThreadAuthenticator, ctx, wait=0.2)
+        assert err.value.errno == zmq.EADDRINUSE
+        timer = threading.Timer(0.3, first.stop)
+        timer.start()
+        second = Authenticator(ctx, keys)
+        timer.join()
+        second.stop()
+    finally:
+        first.stop()
+        ctx.term()
