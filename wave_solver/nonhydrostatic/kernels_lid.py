@@ -28,8 +28,10 @@ def central_fluxes(D, hf, N, T, W, a, f, axis, ng, grav, FD, FN, FT, FW):
         cr = f[e] + ng
         if axis == 0:
             jl, il, jr, ir = ca, cl, ca, cr
+            fj, fi = a[e], f[e]
         else:
             jl, il, jr, ir = cl, ca, cr, ca
+            fj, fi = f[e], a[e]
         hl = hf[jl, il]
         hr = hf[jr, ir]
         dl = D[jl, il]
@@ -48,10 +50,6 @@ def central_fluxes(D, hf, N, T, W, a, f, axis, ng, grav, FD, FN, FT, FW):
             tr = T[k, jr, ir] / dr
             wl = W[k, jl, il] / dl
             wr = W[k, jr, ir] / dr
-            if axis == 0:
-                fj, fi = a[e], f[e]
-            else:
-                fj, fi = f[e], a[e]
             FD[k, fj, fi] = 0.5 * (Dl * nl + Dr * nr)
             FN[k, fj, fi] = 0.5 * (Dl * nl * nl + pl + Dr * nr * nr + pr)
             FT[k, fj, fi] = 0.5 * (Dl * nl * tl + Dr * nr * tr)
