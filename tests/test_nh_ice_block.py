@@ -39,6 +39,7 @@ def test_kb_scan_at_smoke_resolution():
         assert 0.995 < r["energy"] < 1.008, (r["kB"], r["energy"])
 
 
+@pytest.mark.slow
 def test_error_at_20_and_40_cells_per_wavelength():
     """20 and 40 cells per wavelength (5 layers, kB = 1.257): the error |(K_r, K_t) - Mei &
     Black| within 0.012 at both (measured 0.0066, 0.0086; without the corner factors of the
