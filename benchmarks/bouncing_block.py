@@ -3,8 +3,9 @@ and error against wall time for the small release against linear theory.
 
     python benchmarks/bouncing_block.py --ice-only     # rigid and lammps without water (~1 min)
     python benchmarks/bouncing_block.py --small        # resolution scan, small release (~12 min)
+    python benchmarks/bouncing_block.py --small --only "0.833 m"   # the rows labelled so
     python benchmarks/bouncing_block.py --paper        # 0.2 m release, rigid and lammps (~20 min)
-    python benchmarks/bouncing_block.py --forced       # forced heave, no coupling (~7 min)
+    python benchmarks/bouncing_block.py --forced       # forced heave, no coupling (~25 min)
     python benchmarks/bouncing_block.py --step         # forced heave against the wave step (~2 min)
     python benchmarks/bouncing_block.py --run H5 ...   # analyse finished runs (no simulation)
 
@@ -68,6 +69,11 @@ SMALL_ROWS = [
      ["grid.nx=100", "grid.ny=100", "grid.dx=1.0", "grid.dy=1.0"]),
     ("0.833 m cells, 5 layers", "configs/bouncing_block_small.toml",
      ["grid.nx=120", "grid.ny=120", f"grid.dx={100 / 120!r}", f"grid.dy={100 / 120!r}"]),
+    ("0.833 m cells, 5 layers, 0.025 s windows", "configs/bouncing_block_small.toml",
+     ["grid.nx=120", "grid.ny=120", f"grid.dx={100 / 120!r}", f"grid.dy={100 / 120!r}",
+      "time.dt_max=0.025"]),
+    ("0.714 m cells, 5 layers", "configs/bouncing_block_small.toml",
+     ["grid.nx=140", "grid.ny=140", f"grid.dx={100 / 140!r}", f"grid.dy={100 / 140!r}"]),
 ]
 
 #: lammps rows (element size D) of the same scan, 2.5 m cells and 5 layers
@@ -310,7 +316,7 @@ period = {period!r}
 """
 
 #: (cells per side, layers) of the forced-heave rows
-FORCED_ROWS = [(20, 3), (40, 3), (40, 5), (60, 5), (80, 5)]
+FORCED_ROWS = [(20, 3), (40, 3), (40, 5), (60, 5), (80, 5), (100, 5), (120, 5)]
 
 
 def forced(workdir: Path, rows=FORCED_ROWS, periods: float = 4.0):
@@ -409,6 +415,8 @@ def main(argv=None):
     ap.add_argument("--step", action="store_true", help="forced heave against the wave step")
     ap.add_argument("--run", nargs="+", help="analyse finished runs (HDF5) instead")
     ap.add_argument("--keep", help="folder for the runs' HDF5 files (default: temporary)")
+    ap.add_argument("--only", nargs="+", metavar="TEXT",
+                    help="--small: only the rows whose label contains one of these")
     a = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
         work = Path(a.keep or d)
@@ -425,7 +433,9 @@ def main(argv=None):
         if a.step:
             step_scan(work)
         if a.small:
-            res = scan(SMALL_ROWS + (LAMMPS_ROWS if a.lammps else []), work)
+            sel = [r for r in SMALL_ROWS + (LAMMPS_ROWS if a.lammps else [])
+                   if not a.only or any(o in r[0] for o in a.only)]
+            res = scan(sel, work)
             print("small release (0.05 m), against linear theory (Cummins, Yeung 1981):")
             print("\n".join(table_small(res)))
         if a.paper:
