@@ -24,7 +24,8 @@ lammps backend (``--lammps``), the element size D. ``rows()`` returns the table 
 
 Forced heave (``--forced``): the wave solver alone, the block as a prescribed-motion object
 (``[[wave.nonhydrostatic.objects]]`` motion = "heave", amplitude 0.02 m) at linear theory's
-natural period 3.7316 s, in the small scene's sponged tank; the vertical force after the first
+natural period 3.7316 s, in the small scene's sponged tank, on its numerics (MUSCL-TVD,
+SSP-RK2, 0.05 s steps): the coupled scene's fluid solve alone; the vertical force after the first
 period is fitted by F0 + F_s sin(omega t) + F_c cos(omega t), and with z = A sin(omega t) and
 F = F0 - C z - A33 z'' - B33 z' (C = rho g A_wp) the solver's A33 = (F_s / A + C) / omega^2 and
 B33 = -F_c / (A omega), beside linear theory's (``wave_solver.analytic.heave``). This separates
@@ -140,7 +141,13 @@ def analyse(path: Path, budget: bool = False) -> dict:
                                  square=True)["summary"]
         it = f["coupling/windows/iterations"][:] if "coupling/windows/iterations" in f \
             else np.zeros(1)
-        out = {"run": hs, "linear": lin, "square": sq,
+        C = float(f["ice/floes/heave_stiffness"][0]) if "ice/floes/heave_stiffness" in f \
+            else sc.get("water", {}).get("density", 1025.0) * s["gravity"] * 100.0
+        sq_series = bb.linear_reference(s["release"], float(s["t"][-1]),
+                                        depth=sc.get("grid", {}).get("depth", 5.0), square=True)
+        fit = {"run": bb.decay_coefficients(s["t"], s["a"], s["mass"], C, s["velocity"][:, 2]),
+               "square": bb.decay_coefficients(sq_series["t"], sq_series["a"], s["mass"], C)}
+        out = {"run": hs, "linear": lin, "square": sq, "fit": fit,
                "wall": float(f.attrs.get("wall_time_total", np.nan)),
                "status": str(f.attrs.get("status", "?")), "t_end": float(s["t"][-1]),
                "iterations": float(it.mean()), "iterations_max": int(it.max()),
@@ -163,14 +170,25 @@ def _ratio(hs, k):
     return float(r[k]) if r.size > k else math.nan
 
 
+def _fit_text(r) -> str:
+    """The free decay's fitted A (kg), B (kg/s) and their errors against the same fit of the
+    square's linear series (``cases.reports.bouncing_block.decay_coefficients``)."""
+    f = r.get("fit")
+    if not f:
+        return "-"
+    run, sq = f["run"], f["square"]
+    return (f"{run['A'] / 1e3:.0f} k ({100 * _err(run['A'], sq['A']):+.1f}%), "
+            f"{run['B'] / 1e3:.0f} k ({100 * _err(run['B'], sq['B']):+.1f}%)")
+
+
 def table_small(results) -> list[str]:
     lines = ["| run | cells | T s | T linear s | T error | a1/a0 | lin | a2/a1 | lin | "
-             "error a1/a0 | error a2/a1 | errors vs square: T, a1/a0, a2/a1 | iterations | "
-             "wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "error a1/a0 | error a2/a1 | errors vs square: T, a1/a0, a2/a1 | "
+             "fit A, B vs square's fit | iterations | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, r in results:
         if "error" in r:
-            lines.append(f"| {label} | - | {r['error']} |||||||||||")
+            lines.append(f"| {label} | - | {r['error']} ||||||||||||")
             continue
         h, lin, sq = r["run"], r["linear"], r["square"]
         lines.append(
@@ -181,8 +199,8 @@ def table_small(results) -> list[str]:
             f"{100 * _err(_ratio(h, 1), _ratio(lin, 1)):+.1f}% | "
             f"{100 * _err(h['period'], sq['period']):+.1f}%, "
             f"{100 * _err(_ratio(h, 0), _ratio(sq, 0)):+.1f}%, "
-            f"{100 * _err(_ratio(h, 1), _ratio(sq, 1)):+.1f}% | {r['iterations']:.1f} | "
-            f"{r['wall']:.0f} |")
+            f"{100 * _err(_ratio(h, 1), _ratio(sq, 1)):+.1f}% | {_fit_text(r)} | "
+            f"{r['iterations']:.1f} | {r['wall']:.0f} |")
     return lines
 
 
@@ -288,7 +306,7 @@ FORCED = """
 name = "forced_heave_block"
 duration = {duration}
 [time]
-dt_max = 0.1
+dt_max = 0.05
 [grid]
 nx = {n}
 ny = {n}
@@ -298,6 +316,8 @@ depth = 5.0
 [wave]
 backend = "nonhydrostatic"
 [wave.nonhydrostatic]
+reconstruction = "muscl"
+time_order = 2
 layers = {layers}
 sponge_west = 20.0
 sponge_east = 20.0
@@ -385,8 +405,7 @@ def step_scan(workdir: Path, steps=(0.1, 0.05, 0.025, 0.0125), T: float = 5.0):
         p.write_text(FORCED.format(duration=4.0 * T, n=20, dx=5.0, layers=3, draft=d,
                                    amp=amp, period=T))
         h5 = workdir / f"step_{dt}.h5"
-        rc, tail = run(str(p), [f"time.dt_max={dt}", "wave.nonhydrostatic.reconstruction=muscl",
-                                "wave.nonhydrostatic.time_order=2"], h5)
+        rc, tail = run(str(p), [f"time.dt_max={dt}"], h5)
         if rc != 0:
             print(f"| {dt} | exit {rc}: {tail} |||")
             continue

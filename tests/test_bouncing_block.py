@@ -73,6 +73,23 @@ def test_extremes_recover_a_damped_oscillator_from_window_samples():
     assert s["extreme_a"][0] < 0 < s["extreme_a"][1]
 
 
+def test_decay_coefficients_recover_a_and_b_of_an_oscillator_from_window_samples():
+    """(M + A) a'' + B a' + C a = 0 with the block's M, C and A = 250 t, B = 230 t/s, its exact
+    decay and velocity sampled every 0.05 s: the fit gives A within 0.5 % and B within 2 %."""
+    M, C, A, B = 92000.0, 1.0055e6, 2.5e5, 2.3e5
+    m = M + A
+    wn = math.sqrt(C / m)
+    zeta = B / (2 * m * wn)
+    wd = wn * math.sqrt(1 - zeta ** 2)
+    t = np.arange(0, 8.0, 0.05)
+    e = np.exp(-zeta * wn * t)
+    a = 0.05 * e * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
+    v = -0.05 * e * (wn ** 2 / wd) * np.sin(wd * t)
+    fit = bb.decay_coefficients(t, a, M, C, v)
+    assert fit["A"] == pytest.approx(A, rel=5e-3)
+    assert fit["B"] == pytest.approx(B, rel=2e-2)
+
+
 def test_linear_reference_is_the_cummins_decay_of_the_readme():
     """Linear theory scaled to a 0.2 m release and sampled at 0.05 s: first trough at
     1.95 s at -0.602 of the release, first peak at 3.84 s (benchmarks/README_analytic.md)."""

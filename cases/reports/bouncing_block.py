@@ -147,6 +147,24 @@ def heave_summary(t, a, floor: float = FLOOR) -> dict:
             "first_extreme_ratio": float(ae[0] / a0) if te.size else math.nan}
 
 
+def decay_coefficients(t, a, mass: float, stiffness: float, v=None, skip: float = 0.3) -> dict:
+    """Effective heave added mass A (kg) and damping B (kg/s) of a free decay: the least-squares
+    fit of (M + A) a'' + B a' + C a = 0 over the record after ``skip`` (s), with a' = ``v`` (m/s;
+    from a when None) and a'' its time derivative, M the floe's ``mass`` (kg) and C its heave
+    ``stiffness`` rho g A_wp (N/m). A fit without the memory of the radiation force (Cummins
+    1962), so it is read against the same fit of linear theory's series, not against A33 and
+    B33 themselves."""
+    t = np.asarray(t, float)
+    a = np.asarray(a, float)
+    v = np.gradient(a, t) if v is None else np.asarray(v, float)
+    acc = np.gradient(v, t)
+    sel = (t > t[0] + skip) & (t < t[-1] - 0.1)
+    X = np.c_[acc[sel], v[sel]]
+    y = -stiffness * a[sel] - mass * acc[sel]
+    (A, B), *_ = np.linalg.lstsq(X, y, rcond=None)
+    return {"A": float(A), "B": float(B)}
+
+
 def linear_reference(release: float, duration: float, sample_t=None, side: float = 10.0,
                      thickness: float = 1.0, depth: float = 5.0, rho_ice: float = 920.0,
                      rho: float = 1025.0, g: float = 9.81, square: bool = False) -> dict:
