@@ -2,15 +2,15 @@
 heave analysis and report.
 
 The smoke scenes are coarse (5 m cells, the 10 x 10 m block covers 2 x 2 of them, 3 sigma
-layers, a 40 x 40 m tank): far from linear theory (first trough at 2.51 s against 1.95 s, first
-half-cycle ratio 0.73 against 0.60; benchmarks/README_bouncing.md has the full-size scan). The
+layers, a 40 x 40 m tank): far from linear theory (first trough at 2.83 s against 1.95 s, first
+half-cycle ratio 0.71 against 0.60; benchmarks/README_bouncing.md has the full-size scan). The
 bands below hold the numbers measured at this size (with 0.05 s coupling windows, IQN-ILS
 implicit coupling at tolerance 1e-4, the lid force with the window-mean buoyancy) so that a
 regression shows:
 
-- small release (0.05 m, sponges): first trough at 2.51 s, |a_1 / a_0| = 0.73, first peak
-  at 5.09 s, |a_2 / a_1| = 0.71; energy budget of the first bounce closes to +3.2 %;
-- 0.2 m release, walls, rigid: first trough at 2.50 s, |a_1 / a_0| = 0.75;
+- small release (0.05 m, sponges): first trough at 2.83 s, |a_1 / a_0| = 0.71, first peak
+  at 5.70 s, |a_2 / a_1| = 0.70; energy budget of the first bounce closes to +4.4 %;
+- 0.2 m release, walls, rigid: first trough at 2.82 s, |a_1 / a_0| = 0.71;
 - lammps (D = 0.5 m) against rigid, same grid, 0.2 m release, 1.6 s: largest difference of
   the displacement 1.5 mm (0.7 % of the release; the elements' discrete buoyancy gives a 1 %
   longer hydrostatic period).
@@ -98,10 +98,10 @@ def test_small_release_heave_and_energy_budget(small):
     t1, t2 = h["extreme_t"][:2]
     r1, r2 = h["half_cycle_ratios"][:2]
     assert t1 > 1.5 * 1.9005 / 2          # added mass lengthens the half period
-    assert t1 == pytest.approx(2.51, abs=0.15)
-    assert t2 == pytest.approx(5.09, abs=0.25)
-    assert 0.60 < r1 < 0.75  # measured 0.659, linear theory of the square about 0.58
-    assert 0.58 < r2 < 0.73  # measured 0.646
+    assert t1 == pytest.approx(2.83, abs=0.15)
+    assert t2 == pytest.approx(5.70, abs=0.25)
+    assert 0.60 < r1 < 0.75  # measured 0.705, linear theory of the square about 0.58
+    assert 0.58 < r2 < 0.73  # measured 0.701
     assert b["block_loss"] > 0 and b["fluid_gain"] > 0
     assert abs(b["closure"]) < 0.08, b
 
@@ -112,8 +112,8 @@ def test_large_release_rigid_first_trough(rigid):
     with h5py.File(rigid) as f:
         s = bb.heave_series(f)
     h = bb.heave_summary(s["t"], s["a"])
-    assert h["extreme_t"][0] == pytest.approx(2.50, abs=0.15)
-    assert 0.61 < h["half_cycle_ratios"][0] < 0.76  # measured 0.676
+    assert h["extreme_t"][0] == pytest.approx(2.82, abs=0.15)
+    assert 0.61 < h["half_cycle_ratios"][0] < 0.76  # measured 0.713
 
 
 def test_lammps_agrees_with_rigid(lammps, rigid):

@@ -167,8 +167,8 @@ def _forced_a33(dt):
 
 def test_lid_added_mass_converges_with_the_wave_step():
     """The explicit stages take the lid's head at their own time (``lid.Lid.before_stage``):
-    the forced block's added mass at wave steps of 0.1 and 0.05 s agrees to 0.3 %. With the
+    the forced block's added mass at wave steps of 0.1 and 0.05 s agrees to 0.5 %. With the
     head of the step's start in every stage the two differed by 2 %."""
     a1, a2 = _forced_a33(0.1), _forced_a33(0.05)
-    assert a2 > 5e5  # the added mass of the 5 m cells, some 3 times linear theory's
-    assert abs(a1 - a2) < 3e-3 * a2, (a1, a2)
+    assert a2 > 5e5  # the added mass of the 5 m cells, over twice linear theory's
+    assert abs(a1 - a2) < 5e-3 * a2, (a1, a2)

@@ -48,14 +48,14 @@ def test_lid_kernels_without_ice_are_the_open_water_kernels(codes):
     p0, p1 = p[g.nz], p[g.nz + 1].reshape(g.nx, g.nz + 1)
     assert np.abs(p1[:, -1]).max() < 1e-12 * np.abs(p0).max()
     np.testing.assert_allclose(p1[:, :-1].ravel(), p0, rtol=1e-10, atol=1e-13)
-    from wave_solver.nonhydrostatic.model import _neighbours
+    from wave_solver.nonhydrostatic.model import NO_COVER, _neighbours
     mx, my = _neighbours(g.nx, codes[0], codes[1]), _neighbours(1, codes[2], codes[3])
     a = [U.copy(), V.copy(), Wv.copy()]
     b = [U.copy(), V.copy(), Wv.copy()]
     kernels_projection.correct(D, h, p0, g.sigc, g.dsig, NG, g.nx, 1, g.dx, g.dy, False, mx,
-                               my, *a, True, g.nz)
+                               my, *a, True, g.nz, NO_COVER, NO_COVER)
     kernels_projection.correct(D, h, p1.ravel(), g.sigc, g.dsig, NG, g.nx, 1, g.dx, g.dy,
-                               False, mx, my, *b, True, g.nz + 1)
+                               False, mx, my, *b, True, g.nz + 1, lid[:, mx], lid[my, :])
     for u0, u1 in zip(a, b):
         np.testing.assert_allclose(u1, u0, rtol=1e-12, atol=1e-14)
 
@@ -64,12 +64,13 @@ def test_lid_kernels_without_ice_are_the_open_water_kernels(codes):
     ((IN, W, W, W), slice(3, 8), (0,)),
     ((P_, P_, W, W), slice(12, 15), (0, 16)),  # 16 two cells away, 0 three through the wrap
     ((P_, P_, W, W), slice(6, 10), ())])
-def test_island_boundary_cell_takes_the_central_gradient_near_a_covered_column(codes, covered,
-                                                                               near):
-    """A collocated boundary column of an island's row whose six-neighbour matched gradient
-    (``kernels_projection.correct``) reads a covered column (directly or through the periodic
-    wrap) ends with the 2 dx central gradient (``EdgeIsland.fix_matched_gradient``); one
-    that reads none keeps the matched gradient."""
+def test_correction_takes_the_central_gradient_where_its_stencil_crosses_a_floe_edge(
+        codes, covered, near):
+    """Under the lid (``kernels_projection.correct`` with the stencil cover of
+    ``Lid.stencil_cover``) a column whose six-neighbour matched gradient reads both covered
+    and open columns (directly or through the periodic wrap) gets the 2 dx central gradient,
+    every other one the matched gradient; the collocated boundary columns of an island's row
+    (``EdgeIsland``) among them."""
     from wave_solver.nonhydrostatic.lid_edge import EdgeIsland
     from wave_solver.nonhydrostatic.model import _neighbours
     g, h, D, U, V, Wv = random_state(codes=codes)
@@ -79,22 +80,20 @@ def test_island_boundary_cell_takes_the_central_gradient_near_a_covered_column(c
     P = np.random.default_rng(1).standard_normal(g.nx * (g.nz + 1))
     mx, my = _neighbours(g.nx, codes[0], codes[1]), _neighbours(1, codes[2], codes[3])
     out = {}
-    for matched in (True, False):
+    for name, matched, cov in (("matched", True, 0 * mask), ("wide", False, 0 * mask),
+                               ("lid", True, mask)):
         a = [U.copy(), V.copy(), Wv.copy()]
         kernels_projection.correct(D, h, P, g.sigc, g.dsig, NG, g.nx, 1, g.dx, g.dy, False,
-                                   mx, my, *a, matched, g.nz + 1)
-        out[matched] = a[0][:, NG, NG:NG + g.nx]
-    fixed = out[True].copy()
-    full = U.copy()
-    full[:, NG, NG:NG + g.nx] = fixed
-    isl.fix_matched_gradient(D, P, full, True, mx)
-    fixed = full[:, NG, NG:NG + g.nx]
+                                   mx, my, *a, matched, g.nz + 1, cov[:, mx], cov[my, :])
+        out[name] = a[0][:, NG, NG:NG + g.nx]
     outside = [i for i in (0, g.nx - 1) if not isl.S[0, i]]
     assert set(near) <= set(outside)
-    for i in outside:
-        assert np.abs(out[True][:, i] - out[False][:, i]).max() > 1e-3
-        want = out[False][:, i] if i in near else out[True][:, i]
-        np.testing.assert_allclose(fixed[:, i], want, rtol=1e-12, atol=1e-14)
+    for i in range(g.nx):
+        assert np.abs(out["matched"][:, i] - out["wide"][:, i]).max() > 1e-3
+        mixed = np.ptp(mask[0, mx[i:i + 7]]) > 0
+        assert mixed == (i in near) or i not in outside
+        want = out["wide"][:, i] if mixed else out["matched"][:, i]
+        np.testing.assert_allclose(out["lid"][:, i], want, rtol=1e-12, atol=1e-14)
 
 
 #: the numerics the lid cases were validated with (as the lid scenes in configs/)

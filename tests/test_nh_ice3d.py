@@ -146,3 +146,39 @@ def test_ice_fields_slab_at_rest_in_3d():
     assert np.abs(F[..., :2]).max() < 1e-9 * RHO * G * 0.2 ** 2 * DX
     u, v, w = m.velocities()
     assert max(np.abs(u).max(), np.abs(v).max(), np.abs(w).max()) < 1e-12
+
+
+def test_correction_takes_the_central_gradient_along_the_axes_where_it_crosses_a_floe_edge():
+    """``kernels_projection.correct`` under a 3-D lid: D u of a column gets the 2 dx central
+    gradient where its x stencil (neighbours -3 .. 3) reads both covered and open columns, the
+    matched one elsewhere, and D v independently so along y."""
+    from wave_solver.nonhydrostatic import kernels, kernels_projection
+    from wave_solver.nonhydrostatic.grid import NG, SigmaGrid, sigma_levels
+    from wave_solver.nonhydrostatic.model import _neighbours
+    rng = np.random.default_rng(3)
+    nx, ny, nz = 14, 12, 3
+    g = SigmaGrid(nx, ny, nz, DX, DX, 0.0, 0.0, sigma_levels(nz, 0.0))
+    h = np.full((ny + 2 * NG, nx + 2 * NG), DEPTH)
+    D = h + 0.01 * rng.standard_normal(h.shape)
+    U, V, W = (0.1 * rng.standard_normal(g.shape3) for _ in range(3))
+    P = rng.standard_normal(nx * ny * (nz + 1))
+    mask = np.zeros((ny, nx), dtype=np.int8)
+    mask[4:8, 5:9] = 1
+    W_ = kernels.WALL
+    mx, my = _neighbours(nx, W_, W_), _neighbours(ny, W_, W_)
+    out = {}
+    for name, matched, cov in (("matched", True, 0 * mask), ("wide", False, 0 * mask),
+                               ("lid", True, mask)):
+        a = [U.copy(), V.copy(), W.copy()]
+        kernels_projection.correct(D, h, P, g.sigc, g.dsig, NG, nx, ny, g.dx, g.dy, True,
+                                   mx, my, *a, matched, nz + 1, cov[:, mx], cov[my, :])
+        out[name] = [x[(slice(None),) + g.interior] for x in a]
+    for j in range(ny):
+        for i in range(nx):
+            for axis, mixed in ((0, np.ptp(mask[j, mx[i:i + 7]]) > 0),
+                                (1, np.ptp(mask[my[j:j + 7], i]) > 0)):
+                want = out["wide" if mixed else "matched"][axis][:, j, i]
+                np.testing.assert_allclose(out["lid"][axis][:, j, i], want, rtol=1e-12,
+                                           atol=1e-14)
+    assert np.abs(out["matched"][0] - out["wide"][0]).min() > 1e-6
+    np.testing.assert_allclose(out["lid"][2], out["matched"][2], rtol=1e-12)

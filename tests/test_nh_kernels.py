@@ -158,13 +158,14 @@ def test_poisson_rows_are_the_dual_cell_continuity(codes, stretch):
 @pytest.mark.parametrize("matched", [False, True])
 @pytest.mark.parametrize("codes", [(W, W, W, W), (P_, P_, W, W)])
 def test_correct_matches_numpy(matched, codes):
-    from wave_solver.nonhydrostatic.model import _neighbours
+    from wave_solver.nonhydrostatic.model import NO_COVER, _neighbours
     g, h, D, U, V, Wv = random_state(codes=codes)
     P = np.random.default_rng(5).standard_normal(g.cells)
     Un, Vn, Wn = U.copy(), V.copy(), Wv.copy()
     kernels_projection.correct(D, h, P, g.sigc, g.dsig, NG, g.nx, 1, g.dx, g.dy, False,
                                _neighbours(g.nx, codes[0], codes[1]),
-                               _neighbours(1, codes[2], codes[3]), Un, Vn, Wn, matched, g.nz)
+                               _neighbours(1, codes[2], codes[3]), Un, Vn, Wn, matched, g.nz,
+                               NO_COVER, NO_COVER)
     dU, dV, dW = reference.correction(D, h, P, g.sigc, g.dsig, NG, g.nx, 1, g.dx, g.dy, codes,
                                       matched)
     sl = (slice(None),) + g.interior

@@ -25,7 +25,7 @@ from coupler.errors import SimulationError
 from . import kernels, kernels_projection
 from .grid import NG
 from .lid import Lid
-from .model import _neighbours
+from .model import NO_COVER, _neighbours
 from .poisson import build_pattern, count_iterations, neighbour_map
 
 
@@ -225,9 +225,16 @@ def halo_correction(slab, Dn, Un, P: np.ndarray, levels: int) -> None:
     dU = np.zeros((g.nz,) + De.shape)
     dV, dW = np.zeros_like(dU), np.zeros_like(dU)
     w = nx + 2 * NG
+    cover_x, cover_y = NO_COVER, NO_COVER
+    if nl > g.nz:  # the lid's: the stencil cover of the slab's own columns (``Lid.cover``)
+        cx, cy = slab.lid.cover
+        cover_x = np.zeros((ny, w + 2 * NG), dtype=np.int8)
+        cover_x[:, NG:NG + nx + 2 * NG] = cx
+        cover_y = np.zeros((ny + 2 * NG, w), dtype=np.int8)
+        cover_y[:, NG:NG + nx] = cy
     kernels_projection.correct(De, he, delta.ravel(), g.sigc, g.dsig, NG, w, ny, g.dx, g.dy,
                                g.has_y, _neighbours(w, kernels.PERIODIC, kernels.PERIODIC),
-                               slab.imap_y, dU, dV, dW, slab.matched, nl)
+                               slab.imap_y, dU, dV, dW, slab.matched, nl, cover_x, cover_y)
     Un[:, :, NG:NG + nx] += dU[:, :, 2 * NG:2 * NG + nx]
 
 
@@ -262,6 +269,15 @@ class SlabLid(Lid):
         seam_l, seam_r = self._slab.i0 == 0, self._slab.i1 == self._slab.global_grid.nx
         return (None if left is None or (seam_l and not wrap) else left[:, -1],
                 None if right is None or (seam_r and not wrap) else right[:, 0])
+
+    def stencil_cover(self):
+        cx, cy = super().stencil_cover()
+        left, right = self._slab.exchange_columns(np.ascontiguousarray(self.mask))
+        if left is not None:
+            cx[:, :NG] = left
+        if right is not None:
+            cx[:, -NG:] = right
+        return cx, cy
 
     def x_halo(self, a, wrap=False):
         out = super().x_halo(a, wrap)

@@ -319,14 +319,25 @@ def assemble_poisson(Dn, h, U, V, W, seff, lid, wlid, sigf, sigc, dsig, dsd, ng,
 
 @njit(cache=True, parallel=True)
 def correct(Dn, h, P, sigc, dsig, ng, nx, ny, dx, dy, has_y, imap_x, imap_y, Un, Vn, Wn,
-            matched, nl):
+            matched, nl, cover_x, cover_y):
     """Velocity correction of the projection at the cell centres (Ma et al. 2012 eqs 19-21):
     D u -= D (dP/dx + sigma_x dP/dsigma), D w -= dP/dsigma, with P = dt p / rho on ``nl``
     levels per column (nl = nz: P = 0 at the surface level nz). ``imap_x[i + 3]`` is the
     interior column used for the neighbour i (i = -3 .. nx + 2): mirrored at walls, wrapped
     when periodic. The horizontal gradient is ``_gradient``'s (``matched`` or the 2 dx
-    central one)."""
+    central one).
+
+    Under a lid (nl > nz) ``cover_x[j, i + 3 + o]`` and ``cover_y[j + 3 + o, i]`` (int8) say
+    whether the neighbour o = -3 .. 3 of column (j, i) that the gradient reads is covered.
+    Where the six-neighbour stencil along an axis reads both covered and open columns, the
+    gradient along that axis is the 2 dx central one: the matched gradient's face averages
+    equal the compact face differences of the pressure equation only for a pressure smooth
+    along the stencil, and across a floe edge the top level steps from the lid pressure at
+    z_b to the free surface's P = 0; there its wider stencil moves the columns next to the
+    edge by the lid pressure of columns up to three cells away (Ma et al. 2012 eq 19 uses the
+    central one everywhere)."""
     nz = sigc.shape[0]
+    lid = nl > nz and matched
     for col in prange(nx * ny):
         j, i, jj, ii = column(col, nx, ng)
         Dc, Dxc, hxc, Dyc, hyc = _column_slopes(Dn, h, jj, ii, dx, dy, has_y)
@@ -336,16 +347,24 @@ def correct(Dn, h, P, sigc, dsig, ng, nx, ny, dx, dy, has_y, imap_x, imap_y, Un,
             cx[o] = (j * nx + imap_x[i + o]) * nl
             cy[o] = (imap_y[j + o] * nx + i) * nl if has_y else 0
         c0 = col * nl
+        mx = matched
+        my = matched
+        if lid:
+            for o in range(7):
+                if cover_x[j, i + o] != cover_x[j, i + 3]:
+                    mx = False
+                if has_y and cover_y[j + o, i] != cover_y[j + 3, i]:
+                    my = False
         for k in range(nz):
             top = k + 1 < nl
             p_lo = P[c0 + k]
             p_hi = P[c0 + k + 1] if top else 0.0
             dps = (p_hi - p_lo) / dsig[k]
-            gx = _gradient(P, cx, k, top, matched, dx)
+            gx = _gradient(P, cx, k, top, mx, dx)
             zx = hxc - sigc[k] * Dxc
             Un[k, jj, ii] -= Dc * gx + zx * dps
             Wn[k, jj, ii] -= dps
             if has_y:
-                gy = _gradient(P, cy, k, top, matched, dy)
+                gy = _gradient(P, cy, k, top, my, dy)
                 zy = hyc - sigc[k] * Dyc
                 Vn[k, jj, ii] -= Dc * gy + zy * dps

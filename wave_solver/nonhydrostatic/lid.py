@@ -126,6 +126,7 @@ class Lid:
         self._walls = []  # the moving floe sides' fluxes of the stage (``EdgeIsland``)
         self._wall_src = None  # m/s, (ny, nx): their mass source in the open columns
         self._t_step = 0.0  # s, the start of the step (``before_step``)
+        self.cover = None  # the correction's stencil cover of the last projection
 
     # ---- the source --------------------------------------------------------------------
 
@@ -388,6 +389,7 @@ class Lid:
         if self.island is not None and self._wall_src is not None:
             seff += self._wall_src
         wl = wl + np.where(cov, gap / (RELAX * dt), 0.0)
+        self.cover = self.stencil_cover()
         kernels_projection.assemble_poisson(
             Dn, ctx.h, Un, Vn, Wn, seff, self.x_halo(self.mask, wrap=True), wl, g.sigf, g.sigc,
             g.dsig, g.dsd, NG, g.nx, g.ny, g.dx, g.dy, g.has_y, *ctx.codes, g.nz + 1,
@@ -403,13 +405,12 @@ class Lid:
             P = s.solve_matrix(s.matrix() + dA, s.rhs + drhs)
         kernels_projection.correct(Dn, ctx.h, P, g.sigc, g.dsig, NG, g.nx, g.ny, g.dx, g.dy,
                                    g.has_y, ctx.imap_x, ctx.imap_y, Un, Vn, Wn, ctx.matched,
-                                   g.nz + 1)
+                                   g.nz + 1, *self.cover)
         if isl is not None:
             un = isl.correct(u, Dn, ctx.h, P)
             isl.correct_vertical(Dn, ctx.h, P, Wn)
             self._set_faces(Dn, un)
             isl.cell_velocities(un, Dn, ctx.h, Un)
-            isl.fix_matched_gradient(Dn, P, Un, ctx.matched, ctx.imap_x)
         Pl = P.reshape(g.ny, g.nx, g.nz + 1)
         # rho P_top = the integral of p' over this stage
         self.impulse += np.where(cov, weight * ctx.density * Pl[..., -1], 0.0)
@@ -579,6 +580,15 @@ class Lid:
     def total(x) -> float:
         """x summed over the domain (a slab's share over the ranks, ``distributed.SlabLid``)."""
         return float(x)
+
+    def stencil_cover(self):
+        """The cover (int8) of the neighbours -3 .. 3 that the velocity correction's gradient
+        reads (``kernels_projection.correct``): (ny, nx + 6) along x, (ny + 6, nx) along y,
+        through the correction's neighbour maps (mirrored at walls, wrapped when periodic);
+        on a slab the neighbours' columns across its halo sides (``distributed.SlabLid``)."""
+        ctx = self.ctx
+        m = self.mask
+        return np.ascontiguousarray(m[:, ctx.imap_x]), np.ascontiguousarray(m[ctx.imap_y, :])
 
     def x_halo(self, a: np.ndarray, wrap: bool = False) -> np.ndarray:
         """``a`` (ny, nx) with the columns across the x sides, (ny, nx + 2): the columns

@@ -672,23 +672,3 @@ class EdgeIsland:
             else:
                 out[q] -= fac * (pio - pic) / dx
         return out
-
-    def fix_matched_gradient(self, Dn, P, Un, matched, imap_x):
-        """Cells outside the island whose matched six-neighbour gradient
-        (``kernels_projection._gradient``, neighbours from ``imap_x`` as in ``correct``)
-        reads a covered column: the 2 dx central gradient instead."""
-        if not matched:
-            return
-        g = self.g
-        nz, nl, dx = self.nz, self.nz + 1, g.dx
-        Pl = P.reshape(g.ny, g.nx, nl)
-        for j, i in self.outside:
-            nb = imap_x[i:i + 7]  # the neighbours -3 .. 3
-            if not np.any(self.cov[j, nb]):
-                continue
-            jj, ii = j + NG, i + NG
-            lm = [0.5 * (Pl[j, c, :nz] + Pl[j, c, 1:]) for c in nb]  # their layer means
-            d1, d2, d3 = lm[4] - lm[2], lm[5] - lm[1], lm[6] - lm[0]
-            gm = (29.0 / 32.0 * d1 - 0.25 * d2 + d3 / 32.0) / dx
-            gw = d1 / (2.0 * dx)
-            Un[:, jj, ii] += Dn[jj, ii] * (gm - gw)

@@ -47,6 +47,9 @@ RK = {2: (((0.0,), 1.0, 0.0, 0.5), ((0.5, 0.0), 0.5, 1.0, 0.5)),
           ((1.0, 0.0, -1.0), 1.0, 0.5, 1.0 / 3.0),
           ((-1.0 / 3.0, 1.0 / 3.0, 2.0 / 3.0, 1.0 / 6.0), 1.0 / 6.0, 1.0, 1.0 / 6.0))}
 
+#: the cover arguments of ``kernels_projection.correct`` in open water (read under a lid only)
+NO_COVER = np.zeros((1, 1), dtype=np.int8)
+
 #: the Courant number of the adaptive step per scheme when the scene gives none
 DEFAULT_CFL = {2: 0.5, 3: 0.5, 4: 1.0}
 
@@ -371,7 +374,7 @@ class Model:
         P = s.solve(self.P * (dt / p_dt), t + dt)
         kernels_projection.correct(Dn, self.h, P, g.sigc, g.dsig, NG, g.nx, g.ny, g.dx, g.dy,
                                    g.has_y, self.imap_x, self.imap_y, Un, Vn, Wn, self.matched,
-                                   g.nz)
+                                   g.nz, NO_COVER, NO_COVER)
         return P
 
     def step(self, dt: float):
