@@ -78,7 +78,9 @@ class NonhydrostaticParams:
                                    doc="Horizontal pressure gradient of the velocity "
                                    "correction at the cell centres: 'matched' (six neighbours: "
                                    "its face average equals the Poisson equation's compact face "
-                                   "difference to O(dx^6)) or 'wide' (2 dx central, as NHWAVE).")
+                                   "difference to O(dx^6); under ice the 2 dx central one "
+                                   "along an axis where the six cells cross a floe edge) or "
+                                   "'wide' (2 dx central, as NHWAVE).")
 
     # --- pressure Poisson solve
     poisson_solver: str = param("auto", choices=("auto", "amg", "amg_line", "pyamg", "banded",
