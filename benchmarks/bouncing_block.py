@@ -68,6 +68,8 @@ SMALL_ROWS = [
      ["grid.nx=80", "grid.ny=80", "grid.dx=1.25", "grid.dy=1.25"]),
     ("1 m cells, 5 layers", "configs/bouncing_block_small.toml",
      ["grid.nx=100", "grid.ny=100", "grid.dx=1.0", "grid.dy=1.0"]),
+    ("1 m cells, 5 layers, 0.025 s windows", "configs/bouncing_block_small.toml",
+     ["grid.nx=100", "grid.ny=100", "grid.dx=1.0", "grid.dy=1.0", "time.dt_max=0.025"]),
     ("0.833 m cells, 5 layers", "configs/bouncing_block_small.toml",
      ["grid.nx=120", "grid.ny=120", f"grid.dx={100 / 120!r}", f"grid.dy={100 / 120!r}"]),
     ("0.833 m cells, 5 layers, 0.025 s windows", "configs/bouncing_block_small.toml",
