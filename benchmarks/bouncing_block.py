@@ -5,7 +5,7 @@ and error against wall time for the small release against linear theory.
     python benchmarks/bouncing_block.py --small        # resolution scan, small release (~12 min)
     python benchmarks/bouncing_block.py --small --only "0.833 m"   # the rows labelled so
     python benchmarks/bouncing_block.py --paper        # 0.2 m release, rigid and lammps (~20 min)
-    python benchmarks/bouncing_block.py --forced       # forced heave, no coupling (~25 min)
+    python benchmarks/bouncing_block.py --forced       # forced heave, no coupling (~6 min)
     python benchmarks/bouncing_block.py --step         # forced heave against the wave step (~2 min)
     python benchmarks/bouncing_block.py --run H5 ...   # analyse finished runs (no simulation)
 
@@ -53,35 +53,31 @@ sys.path.insert(0, str(ROOT))
 
 from cases.reports import bouncing_block as bb  # noqa: E402
 
+def _cells(n: int) -> list[str]:
+    """The overrides of an n x n grid over the 100 m tank."""
+    return [f"grid.nx={n}", f"grid.ny={n}", f"grid.dx={100 / n!r}", f"grid.dy={100 / n!r}"]
+
+
+SMALL = "configs/bouncing_block_small.toml"
+
 #: (label, scene file, overrides) of the small-release error-against-time scan
 SMALL_ROWS = [
-    ("5 m cells, 3 layers", "configs/bouncing_block_small.toml",
-     ["grid.nx=20", "grid.ny=20", "grid.dx=5.0", "grid.dy=5.0", "wave.nonhydrostatic.layers=3"]),
-    ("2.5 m cells, 3 layers", "configs/bouncing_block_small.toml",
-     ["wave.nonhydrostatic.layers=3"]),
-    ("2.5 m cells, 5 layers", "configs/bouncing_block_small.toml", []),
-    ("2.5 m cells, 5 layers, 0.1 s windows", "configs/bouncing_block_small.toml",
-     ["time.dt_max=0.1"]),
-    ("1.667 m cells, 5 layers", "configs/bouncing_block_small.toml",
-     ["grid.nx=60", "grid.ny=60", f"grid.dx={100 / 60!r}", f"grid.dy={100 / 60!r}"]),
-    ("1.25 m cells, 5 layers", "configs/bouncing_block_small.toml",
-     ["grid.nx=80", "grid.ny=80", "grid.dx=1.25", "grid.dy=1.25"]),
-    ("1 m cells, 5 layers", "configs/bouncing_block_small.toml",
-     ["grid.nx=100", "grid.ny=100", "grid.dx=1.0", "grid.dy=1.0"]),
-    ("1 m cells, 5 layers, 0.025 s windows", "configs/bouncing_block_small.toml",
-     ["grid.nx=100", "grid.ny=100", "grid.dx=1.0", "grid.dy=1.0", "time.dt_max=0.025"]),
-    ("0.833 m cells, 5 layers", "configs/bouncing_block_small.toml",
-     ["grid.nx=120", "grid.ny=120", f"grid.dx={100 / 120!r}", f"grid.dy={100 / 120!r}"]),
-    ("0.833 m cells, 5 layers, 0.025 s windows", "configs/bouncing_block_small.toml",
-     ["grid.nx=120", "grid.ny=120", f"grid.dx={100 / 120!r}", f"grid.dy={100 / 120!r}",
-      "time.dt_max=0.025"]),
-    ("0.714 m cells, 5 layers", "configs/bouncing_block_small.toml",
-     ["grid.nx=140", "grid.ny=140", f"grid.dx={100 / 140!r}", f"grid.dy={100 / 140!r}"]),
+    ("5 m cells, 3 layers", SMALL, _cells(20) + ["wave.nonhydrostatic.layers=3"]),
+    ("2.5 m cells, 3 layers", SMALL, ["wave.nonhydrostatic.layers=3"]),
+    ("2.5 m cells, 5 layers", SMALL, []),
+    ("2.5 m cells, 5 layers, 0.1 s windows", SMALL, ["time.dt_max=0.1"]),
+    ("1.667 m cells, 5 layers", SMALL, _cells(60)),
+    ("1.25 m cells, 5 layers", SMALL, _cells(80)),
+    ("1 m cells, 5 layers", SMALL, _cells(100)),
+    ("1 m cells, 5 layers, 0.025 s windows", SMALL, _cells(100) + ["time.dt_max=0.025"]),
+    ("0.833 m cells, 5 layers", SMALL, _cells(120)),
+    ("0.833 m cells, 5 layers, 0.025 s windows", SMALL, _cells(120) + ["time.dt_max=0.025"]),
+    ("0.714 m cells, 5 layers", SMALL, _cells(140)),
 ]
 
 #: lammps rows (element size D) of the same scan, 2.5 m cells and 5 layers
 LAMMPS_ROWS = [
-    ("lammps D = 0.5 m, 2.5 m cells, 5 layers", "configs/bouncing_block_small.toml",
+    ("lammps D = 0.5 m, 2.5 m cells, 5 layers", SMALL,
      ["ice.backend=lammps", "time.ice_dt=3.3e-4", "ice.lammps.diameter=0.5",
       "ice.lammps.youngs_modulus=1e8", "ice.lammps.sigma_c=1e12"]),
 ]
@@ -136,19 +132,20 @@ def analyse(path: Path, budget: bool = False) -> dict:
         s = bb.heave_series(f)
         hs = bb.heave_summary(s["t"], s["a"])
         sc = bb.scene_of(f)
+        depth = sc.get("grid", {}).get("depth", 5.0)
         lin = bb.linear_reference(s["release"], float(s["t"][-1]), s["t"],
-                                  depth=sc.get("grid", {}).get("depth", 5.0))["summary"]
-        sq = bb.linear_reference(s["release"], float(s["t"][-1]), s["t"],
-                                 depth=sc.get("grid", {}).get("depth", 5.0),
-                                 square=True)["summary"]
+                                  depth=depth)["summary"]
+        square = bb.linear_reference(s["release"], float(s["t"][-1]), s["t"], depth=depth,
+                                     square=True)
+        sq = square["summary"]
         it = f["coupling/windows/iterations"][:] if "coupling/windows/iterations" in f \
             else np.zeros(1)
-        C = float(f["ice/floes/heave_stiffness"][0]) if "ice/floes/heave_stiffness" in f \
-            else sc.get("water", {}).get("density", 1025.0) * s["gravity"] * 100.0
-        sq_series = bb.linear_reference(s["release"], float(s["t"][-1]),
-                                        depth=sc.get("grid", {}).get("depth", 5.0), square=True)
-        fit = {"run": bb.decay_coefficients(s["t"], s["a"], s["mass"], C, s["velocity"][:, 2]),
-               "square": bb.decay_coefficients(sq_series["t"], sq_series["a"], s["mass"], C)}
+        fit = None
+        if "ice/floes/heave_stiffness" in f:  # N/m, rho g A_wp
+            C = float(f["ice/floes/heave_stiffness"][0])
+            fit = {"run": bb.decay_coefficients(s["t"], s["a"], s["mass"], C,
+                                                s["velocity"][:, 2]),
+                   "square": bb.decay_coefficients(square["t"], square["a"], s["mass"], C)}
         out = {"run": hs, "linear": lin, "square": sq, "fit": fit,
                "wall": float(f.attrs.get("wall_time_total", np.nan)),
                "status": str(f.attrs.get("status", "?")), "t_end": float(s["t"][-1]),
