@@ -291,7 +291,7 @@ class SlabLid(Lid):
     def _edge_faces(self, axis):
         edge = super()._edge_faces(axis)
         if axis == 0:
-            near = self.x_halo(self.mask, wrap=True) != 0
+            near = self.mask_halo != 0
             edge[:, 0] = near[:, 0] | near[:, 1] if self._side[0] else edge[:, 0]
             edge[:, -1] = near[:, -1] | near[:, -2] if self._side[1] else edge[:, -1]
         return edge

@@ -126,7 +126,9 @@ class Lid:
         self._walls = []  # the moving floe sides' fluxes of the stage (``EdgeIsland``)
         self._wall_src = None  # m/s, (ny, nx): their mass source in the open columns
         self._t_step = 0.0  # s, the start of the step (``before_step``)
-        self.cover = None  # the correction's stencil cover of the last projection
+        # the mask across the x sides and the correction's stencil cover (``_mask_moved``)
+        self.mask_halo = np.zeros((g.ny, g.nx + 2), dtype=np.int8)
+        self.cover = None
 
     # ---- the source --------------------------------------------------------------------
 
@@ -147,6 +149,7 @@ class Lid:
         self.source = None
         self.drag_ks = None
         self.mask[:] = 0
+        self._mask_moved()
         self.head[:] = 0.0
         self.island = None
         self._uf = []
@@ -175,6 +178,7 @@ class Lid:
         self.excess[...] = np.where(kept, self.excess, 0.0)
         self.excess_rate[...] = np.where(kept, self.excess_rate, np.nan)
         self.mask[...] = mask
+        self._mask_moved()
         self.zb[...] = zb
         self.w = np.asarray(wb, dtype=np.float64)
         self.uobs[...] = uobs
@@ -389,9 +393,8 @@ class Lid:
         if self.island is not None and self._wall_src is not None:
             seff += self._wall_src
         wl = wl + np.where(cov, gap / (RELAX * dt), 0.0)
-        self.cover = self.stencil_cover()
         kernels_projection.assemble_poisson(
-            Dn, ctx.h, Un, Vn, Wn, seff, self.x_halo(self.mask, wrap=True), wl, g.sigf, g.sigc,
+            Dn, ctx.h, Un, Vn, Wn, seff, self.mask_halo, wl, g.sigf, g.sigc,
             g.dsig, g.dsd, NG, g.nx, g.ny, g.dx, g.dy, g.has_y, *ctx.codes, g.nz + 1,
             s.slot_pos, s.data, s.rhs)
         isl = self.island
@@ -487,6 +490,7 @@ class Lid:
             s = {"mask": 0, "head": 0.0, "zb": 0.0, "P": None, "drag_work": 0.0, "excess": 0.0,
                  "excess_rate": np.nan, "t_ref": None, "faces": None, "solver_state": None}
         self.mask[...] = s["mask"]
+        self._mask_moved()
         self.head[...] = s["head"]
         self.zb[...] = s["zb"]
         if s["P"] is not None:
@@ -580,6 +584,13 @@ class Lid:
     def total(x) -> float:
         """x summed over the domain (a slab's share over the ranks, ``distributed.SlabLid``)."""
         return float(x)
+
+    def _mask_moved(self):
+        """After every change of the mask (``_apply``, ``restore``, ``detach``: on every rank
+        of a slab decomposition at once): its halo and stencil cover, which on a slab take
+        the neighbours' columns, once per change rather than at every projection."""
+        self.mask_halo = self.x_halo(self.mask, wrap=True)
+        self.cover = self.stencil_cover()
 
     def stencil_cover(self):
         """The cover (int8) of the neighbours -3 .. 3 that the velocity correction's gradient
