@@ -180,10 +180,12 @@ class CouplingParams:
                              "force; T the shortest heave period). Dimensionless.")
     max_iterations: int = param(30, gt=0, doc="Implicit scheme: iterations (coupled passes) per "
                                 "window before the run stops with an error.")
-    accelerator: str = param("iqn-ils", choices=("iqn-ils", "aitken", "constant"),
+    accelerator: str = param("iqn-ils", choices=("iqn-ils", "iqn-imvj", "aitken", "constant"),
                              doc="Implicit scheme: how the next guess is made from the passes "
                              "so far: iqn-ils (interface quasi-Newton, inverse Jacobian from "
-                             "least squares, Degroote et al. 2009), aitken (dynamic "
+                             "least squares, Degroote et al. 2009), iqn-imvj (the same with the "
+                             "inverse Jacobian of past windows kept as a multi-vector update, "
+                             "Lindner et al. 2015: fields of many floes), aitken (dynamic "
                              "under-relaxation, Kuettler & Wall 2008) or constant relaxation.")
     interface: str = param("force", choices=("ice", "force"),
                            doc="Implicit scheme: the unknown that is iterated: ice (the per-cell "
@@ -193,8 +195,10 @@ class CouplingParams:
                               "first pass of a window without secant history (aitken: its start "
                               "value; constant: every pass).")
     reuse: int = param(8, unit="windows", ge=0, doc="iqn-ils: the secant pairs of this many past "
-                       "windows are kept (on the same cells) for the next window's first update.")
-    filter: float = param(1e-2, ge=0, lt=1, doc="iqn-ils: QR filter; a secant column whose part "
+                       "windows are kept (on the same cells) for the next window's first update; "
+                       "iqn-imvj: the Jacobian updates of this many past windows (on the cells "
+                       "they share with the window).")
+    filter: float = param(1e-2, ge=0, lt=1, doc="iqn-ils, iqn-imvj: QR filter; a secant column whose part "
                           "orthogonal to the newer columns is below this fraction of its norm is "
                           "dropped (near-dependent).")
     halo: int = param(2, unit="cells", ge=0, doc="Cells around the ice-covered ones whose wave "

@@ -20,7 +20,8 @@ receiving side reads (the wave backend's params may name them, ``ice_fields_read
 Accelerators (``coupling.accelerator``, ``make_accelerator``): ``IQNILS``, interface
 quasi-Newton with an inverse Jacobian from least squares (Degroote, Bruggeman, Haelterman &
 Vierendeels 2009, Computers & Structures 87:793; reuse and filtering after Haelterman et al.
-2016, Computers & Structures 171:9); ``AitkenRelaxation``, Aitken's dynamic under-relaxation
+2016, Computers & Structures 171:9); ``IQNIMVJ``, the same with the inverse Jacobian of past
+windows kept (multi-vector update); ``AitkenRelaxation``, Aitken's dynamic under-relaxation
 (Kuettler & Wall 2008, eq. 44); ``ConstantRelaxation``, x + omega r. See docs/architecture.md,
 "Implicit coupling".
 """
@@ -287,6 +288,104 @@ class IQNILS:
         return xt + dx.reshape(x.shape)
 
 
+def _rows_on(a: np.ndarray, cells: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """Rows of ``a`` (..., n, width) on ``cells`` re-expressed on another cell set ``new``:
+    the common cells' rows, zero rows for cells only ``new`` holds."""
+    out = np.zeros(a.shape[:-2] + (new.size, a.shape[-1]))
+    if cells.size and new.size:
+        pos = np.minimum(np.searchsorted(cells, new), cells.size - 1)
+        hit = cells[pos] == new
+        out[..., hit, :] = a[..., pos[hit], :]
+    return out
+
+
+class IQNIMVJ:
+    """Interface quasi-Newton with a multi-vector inverse Jacobian carried across windows
+    (IQN-IMVJ; Bogaers, Kok, Reddy & Franz 2014, CMAME 279:113; Lindner, Mehl, Scheufele &
+    Uekermann 2015, COUPLED 2015), in the matrix-free form with a limited history of windows
+    (after Scheufele & Mehl 2017, SIAM J. Sci. Comput. 39:S404: the oldest window dropped).
+
+    In the scaled metric (x / s, r / s), the inverse Jacobian J of the residual map
+    (dx~ ~ J dr) of window m is J_m = J_{m-1} + (W_m - J_{m-1} V_m) V_m^+, with V_m, W_m the
+    differences of the window's passes (as in ``IQNILS``) and J_0 = (1 - omega) I (the
+    constant relaxation). The next guess is x_{k+1} = x~_k - J r_k, with J built from the
+    window's columns on top of J_{m-1}. J_{m-1} is kept as its chunks (Z_j = W_j - J_{j-1}
+    V_j, V_j^+) of the last ``reuse`` windows, each on its own cells (a changed covered set
+    keeps the common cells' rows). Unlike IQN-ILS, what a past window learnt about a mode
+    stays in J when the window's own columns span other modes: a field of floes has a
+    collective heave mode whose added mass is many times the floes' mass, and local ones.
+    """
+
+    name = "iqn-imvj"
+
+    def __init__(self, omega: float, reuse: int, filter: float):
+        self.omega = float(omega)
+        self.reuse = int(reuse)
+        self.eps = max(float(filter), 1e-12)
+        self.chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (cells, Z, V^+)
+        self.used = 0
+
+    def start_window(self):
+        self.cols: list[tuple[np.ndarray, np.ndarray]] = []
+        self.prev = None
+
+    def regrid(self, cells, new):
+        self.cols = [(regrid(v, cells, new), regrid(w, cells, new)) for v, w in self.cols]
+        if self.prev is not None:
+            self.prev = tuple(regrid(a, cells, new) for a in self.prev)
+
+    def get_state(self) -> dict:
+        return {"chunks": self.chunks, "used": self.used}
+
+    def set_state(self, state: dict) -> None:
+        self.chunks = [tuple(np.asarray(a) for a in c) for c in state["chunks"]]
+        self.used = int(state["used"])
+
+    def _j_prev(self, r, cells):
+        """J_{m-1} r for r (n, width) on ``cells`` (scaled)."""
+        out = (1.0 - self.omega) * r
+        for pc, Z, Vp in self.chunks:
+            c = np.tensordot(Vp, _rows_on(r, cells, pc), axes=([1, 2], [0, 1]))
+            out = out + _rows_on(np.tensordot(c, Z, axes=(0, 0)), pc, cells)
+        return out
+
+    def _window_terms(self, cells):
+        """(Z = W - J_{m-1} V, Q, R) of the window's columns that the QR filter keeps."""
+        V = np.stack([v.ravel() for v, _ in self.cols], axis=1)
+        keep, Q, R = _qr_filter(V, self.eps)
+        if not keep:
+            return None
+        Z = np.stack([self.cols[j][1] - self._j_prev(self.cols[j][0], cells) for j in keep])
+        return Z, Q, R
+
+    def update(self, x, xt, cells, colscale):
+        r, xts = (xt - x) / colscale, xt / colscale
+        if self.prev is not None:
+            self.cols.insert(0, (r - self.prev[0], xts - self.prev[1]))
+        self.prev = (r, xts)
+        dx = self._j_prev(r, cells)
+        self.used = 0
+        if self.cols:
+            t = self._window_terms(cells)
+            if t is not None:
+                Z, Q, R = t
+                self.used = Z.shape[0]
+                c = np.linalg.solve(R, Q.T @ r.ravel())
+                dx = dx + np.tensordot(c, Z, axes=(0, 0))
+        return xt - dx * colscale
+
+    def end_window(self, cells):
+        if self.reuse <= 0 or not self.cols:
+            return
+        t = self._window_terms(cells)
+        if t is None:
+            return
+        Z, Q, R = t
+        Vp = np.linalg.solve(R, Q.T).reshape((Z.shape[0],) + Z.shape[1:])
+        self.chunks.insert(0, (cells.copy(), Z, Vp))
+        del self.chunks[self.reuse:]
+
+
 def _qr_filter(V: np.ndarray, eps: float):
     """Thin QR of the columns of V (m, k) taken in order, leaving out a column whose part
     orthogonal to the kept ones is below ``eps`` times its norm (or zero). Returns (kept column
@@ -322,6 +421,8 @@ def make_accelerator(c):
     """The accelerator named by ``coupling.accelerator`` (c: CouplingParams)."""
     if c.accelerator == "iqn-ils":
         return IQNILS(c.relaxation, c.reuse, c.filter)
+    if c.accelerator == "iqn-imvj":
+        return IQNIMVJ(c.relaxation, c.reuse, c.filter)
     if c.accelerator == "aitken":
         return AitkenRelaxation(c.relaxation)
     return ConstantRelaxation(c.relaxation)

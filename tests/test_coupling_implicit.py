@@ -1,4 +1,4 @@
-"""Implicit coupling (coupler.implicit): the accelerators (IQN-ILS, Aitken, constant) on
+"""Implicit coupling (coupler.implicit): the accelerators (IQN-ILS, IQN-IMVJ, Aitken, constant) on
 linear fixed-point problems with a known answer, the window driver (covered cells changing,
 the scaled residual), and the 2-D heaving block in one process (coupler.inprocess.LocalPair:
 IQN-ILS against Aitken), and /coupling/windows of a run through the coordinator."""
@@ -13,7 +13,7 @@ import pytest
 from coupler.config import CouplingParams, scene_from_text
 from coupler.inprocess import LocalPair
 from coupler.implicit import (WAVE_LAYOUT, AitkenRelaxation, ConstantRelaxation, IQNILS,
-                              InterfaceScales, _qr_filter, implicit_window, interface_matrix,
+                              IQNIMVJ, InterfaceScales, _qr_filter, implicit_window, interface_matrix,
                               make_accelerator)
 from coupler.errors import SimulationError
 from coupler.fields import WaveFields
@@ -36,11 +36,11 @@ def linear_problem(n, radius, seed):
     return A, b, np.linalg.solve(np.eye(n) - A, b)
 
 
-def passes_to_converge(accel, A, b, x0, tol=1e-9, maxit=200):
-    """Passes x~ = A x + b until |x~ - x| <= tol |x*| scale (1-column layout, unit scales);
-    returns (passes, last x~)."""
+def passes_to_converge(accel, A, b, x0, tol=1e-9, maxit=200, cells=None):
+    """Passes x~ = A x + b until |x~ - x| <= tol |x*| scale (1-column layout, unit scales;
+    ``cells``: the unknowns' cell numbers, default 0..n-1); returns (passes, last x~)."""
     n = b.size
-    cells = np.arange(n)
+    cells = np.arange(n) if cells is None else np.asarray(cells)
     x = x0.reshape(n, 1).copy()
     col = np.ones(1)
     accel.start_window()
@@ -92,6 +92,62 @@ def test_reuse_of_the_last_window_gives_the_jacobian_at_once():
     np.testing.assert_allclose(x2, xs2, atol=1e-8 * np.abs(xs2).max())
     it3, _ = passes_to_converge(IQNILS(0.5, reuse=0, filter=1e-10), A, b2, x1)
     assert it3 > 2
+
+
+@pytest.mark.parametrize("n", [3, 8, 20])
+def test_iqn_imvj_solves_a_linear_map_in_n_plus_1_updates(n):
+    """The IQN-ILS test's maps: in its first window IQN-IMVJ's multi-secant Jacobian
+    (from (1 - omega) I) also gives the fixed point at pass n + 2 at the latest."""
+    A, b, xs = linear_problem(n, 1.8, seed=n)
+    it, x = passes_to_converge(IQNIMVJ(0.5, reuse=4, filter=1e-10), A, b, np.zeros(n))
+    assert it <= n + 2
+    np.testing.assert_allclose(x, xs, atol=1e-8 * max(1.0, np.abs(xs).max()))
+
+
+def test_iqn_imvj_keeps_the_jacobian_when_the_cells_change():
+    """Window 1 on cells 0..5 (map A), window 2 on cells 0..6 (a seventh, decoupled unknown
+    joins: a floe covering one more cell), window 3 back on 0..5 with a new b. IQN-IMVJ keeps
+    what window 1 learnt on the common cells: window 2 converges in at most 4 passes and
+    window 3 in 2; IQN-ILS, which reuses only windows on the same cells, needs n + 1 in
+    window 2."""
+    n = 6
+    A, b, _ = linear_problem(n, 1.5, seed=3)
+    A7 = np.zeros((n + 1, n + 1))
+    A7[:n, :n] = A
+    A7[n, n] = 0.5
+    b7 = np.append(b + 0.3, 1.0)
+    b3 = b - 0.7
+    xs3 = np.linalg.solve(np.eye(n) - A, b3)
+    its = {}
+    for acc in (IQNIMVJ(0.5, reuse=4, filter=1e-10), IQNILS(0.5, reuse=4, filter=1e-10)):
+        it1, x1 = passes_to_converge(acc, A, b, np.zeros(n))
+        it2, x2 = passes_to_converge(acc, A7, b7, np.append(x1, 0.0), cells=np.arange(n + 1))
+        it3, x3 = passes_to_converge(acc, A, b3, x2[:n])
+        its[acc.name] = (it1, it2, it3)
+        np.testing.assert_allclose(x3, xs3, atol=1e-8 * np.abs(xs3).max())
+    assert its["iqn-imvj"][0] <= n + 2
+    assert its["iqn-imvj"][1] <= 4 and its["iqn-imvj"][2] == 2, its
+    assert its["iqn-ils"][1] >= n + 1, its
+
+
+def test_iqn_imvj_state_round_trips():
+    """A checkpoint's accelerator state (``get_state`` / ``set_state``) gives the same next
+    update."""
+    n = 5
+    A, b, _ = linear_problem(n, 1.2, seed=7)
+    a1 = IQNIMVJ(0.5, reuse=2, filter=1e-10)
+    passes_to_converge(a1, A, b, np.zeros(n))
+    a2 = IQNIMVJ(0.5, reuse=2, filter=1e-10)
+    a2.set_state(a1.get_state())
+    cells, col = np.arange(n), np.ones(1)
+    x = np.ones((n, 1))
+    xt = (A @ x[:, 0] + b + 1.0).reshape(n, 1)
+    outs = []
+    for a in (a1, a2):
+        a.start_window()
+        outs.append(a.update(x, xt, cells, col))
+    np.testing.assert_array_equal(outs[0], outs[1])
+    assert not np.allclose(outs[0], x + 0.5 * (xt - x))  # the kept Jacobian was used
 
 
 def test_qr_filter_drops_a_dependent_column():

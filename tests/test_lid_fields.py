@@ -266,17 +266,20 @@ y_end = 8.0
 
 def test_coupled_rigid_pancakes_converge_implicitly():
     """A field of rigid pancakes (mu = 2.4: ``auto`` takes the implicit scheme) in a ramped
-    wave, on the default numerics (WENO5-Z, RK4): every window's residual reaches the
-    tolerance, the first (from rest) in under 40 passes, the next in under 20 (Aitken
-    relaxation; the residual measures the ice fields the lid reads)."""
+    wave, on the default numerics (WENO5-Z, RK4), 0.8 s: every window's residual reaches the
+    tolerance in under 40 passes with IQN-IMVJ (the residual measures the ice fields the lid
+    reads). The field's collective heave has an added mass tens of times its mass, its
+    pancakes' own modes a few times: Aitken's single relaxation factor does not converge in
+    60 passes in the window from 0.64 s."""
     from coupler.inprocess import LocalPair
-    sc = scene_from_text(PANCAKES)
+    sc = scene_from_text(PANCAKES.replace('"aitken"', '"iqn-imvj"').replace(
+        "duration = 0.4", "duration = 0.8"))
     assert coupling_scheme(sc) == "implicit"
     lp = LocalPair(sc).run()
-    assert lp.t == pytest.approx(0.4, abs=1e-9)
+    assert lp.t == pytest.approx(0.8, abs=1e-9)
     its, res = lp.iterations, lp.residuals
-    assert len(its) >= 2 and all(r <= 1e-4 for r in res)
-    assert its[0] < 40 and max(its[1:]) < 20
+    assert len(its) >= 4 and all(r <= 1e-4 for r in res)
+    assert max(its) < 40, its
     ice = lp.backend("ice")
     v = ice.state["P"] / ice.mass[:, None]
     assert ice.nf > 8 and np.all(np.isfinite(v)) and np.abs(v).max() < 0.5
