@@ -215,7 +215,34 @@ class AitkenRelaxation(ConstantRelaxation):
         return x + self.w * (xt - x)
 
 
-class IQNILS:
+class _QuasiNewton:
+    """What IQN-ILS and IQN-IMVJ share: the window's secant columns (differences of
+    successive scaled residuals V and outputs W, newest first) and their regridding."""
+
+    def __init__(self, omega: float, reuse: int, filter: float):
+        self.omega = float(omega)
+        self.reuse = int(reuse)
+        self.eps = max(float(filter), 1e-12)
+        self.used = 0  # columns used by the last update
+
+    def start_window(self):
+        self.cols: list[tuple[np.ndarray, np.ndarray]] = []
+        self.prev = None
+
+    def regrid(self, cells, new):
+        self.cols = [(regrid(v, cells, new), regrid(w, cells, new)) for v, w in self.cols]
+        if self.prev is not None:
+            self.prev = tuple(regrid(a, cells, new) for a in self.prev)
+
+    def _push(self, r, xt):
+        """The pass's residual r and output xt (in the metric the columns use) into the
+        window's columns."""
+        if self.prev is not None:
+            self.cols.insert(0, (r - self.prev[0], xt - self.prev[1]))
+        self.prev = (r, xt)
+
+
+class IQNILS(_QuasiNewton):
     """Interface quasi-Newton with an approximation of the inverse Jacobian from least squares
     (IQN-ILS; Degroote, Bruggeman, Haelterman & Vierendeels 2009, Computers & Structures 87:793,
     section 3; column reuse and filtering after Haelterman et al. 2016, Computers & Structures
@@ -236,20 +263,8 @@ class IQNILS:
     name = "iqn-ils"
 
     def __init__(self, omega: float, reuse: int, filter: float):
-        self.omega = float(omega)
-        self.reuse = int(reuse)
-        self.eps = max(float(filter), 1e-12)
+        super().__init__(omega, reuse, filter)
         self.past: list[tuple[np.ndarray, list]] = []  # (cells, [(dr, dxt), ...]) newest first
-        self.used = 0  # columns used by the last update
-
-    def start_window(self):
-        self.cols: list[tuple[np.ndarray, np.ndarray]] = []
-        self.prev = None
-
-    def regrid(self, cells, new):
-        self.cols = [(regrid(v, cells, new), regrid(w, cells, new)) for v, w in self.cols]
-        if self.prev is not None:
-            self.prev = tuple(regrid(a, cells, new) for a in self.prev)
 
     def get_state(self) -> dict:
         """The columns kept from past windows (what the next window reuses)."""
@@ -266,9 +281,7 @@ class IQNILS:
 
     def update(self, x, xt, cells, colscale):
         r = xt - x
-        if self.prev is not None:
-            self.cols.insert(0, (r - self.prev[0], xt - self.prev[1]))
-        self.prev = (r, xt)
+        self._push(r, xt)
         cols = list(self.cols)
         for pc, pcols in self.past:
             if np.array_equal(pc, cells):
@@ -299,7 +312,7 @@ def _rows_on(a: np.ndarray, cells: np.ndarray, new: np.ndarray) -> np.ndarray:
     return out
 
 
-class IQNIMVJ:
+class IQNIMVJ(_QuasiNewton):
     """Interface quasi-Newton with a multi-vector inverse Jacobian carried across windows
     (IQN-IMVJ; Bogaers, Kok, Reddy & Franz 2014, CMAME 279:113; Lindner, Mehl, Scheufele &
     Uekermann 2015, COUPLED 2015), in the matrix-free form with a limited history of windows
@@ -319,20 +332,8 @@ class IQNIMVJ:
     name = "iqn-imvj"
 
     def __init__(self, omega: float, reuse: int, filter: float):
-        self.omega = float(omega)
-        self.reuse = int(reuse)
-        self.eps = max(float(filter), 1e-12)
+        super().__init__(omega, reuse, filter)
         self.chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (cells, Z, V^+)
-        self.used = 0
-
-    def start_window(self):
-        self.cols: list[tuple[np.ndarray, np.ndarray]] = []
-        self.prev = None
-
-    def regrid(self, cells, new):
-        self.cols = [(regrid(v, cells, new), regrid(w, cells, new)) for v, w in self.cols]
-        if self.prev is not None:
-            self.prev = tuple(regrid(a, cells, new) for a in self.prev)
 
     def get_state(self) -> dict:
         return {"chunks": self.chunks, "used": self.used}
@@ -359,10 +360,8 @@ class IQNIMVJ:
         return Z, Q, R
 
     def update(self, x, xt, cells, colscale):
-        r, xts = (xt - x) / colscale, xt / colscale
-        if self.prev is not None:
-            self.cols.insert(0, (r - self.prev[0], xts - self.prev[1]))
-        self.prev = (r, xts)
+        r = (xt - x) / colscale
+        self._push(r, xt / colscale)
         dx = self._j_prev(r, cells)
         self.used = 0
         if self.cols:
