@@ -126,7 +126,9 @@ class IceLid:
     heave). The velocities are used rather than the chord (z_b1 - z_b0) / (t1 - t0)
     because a bonded floe's binned z_b (its lowest element's extent in the cell) jumps when
     another element becomes the lowest. Cells without a value at t0 move at their t1
-    velocity throughout.
+    velocity throughout. Unlike the mean of the two ends, the linear velocity replies in full
+    to a velocity that alternates from window to window: a bonded floe at fine cells can
+    develop such an alternation at long windows (benchmarks/README_bouncing.md).
 
     ``cover``: the covered cells to use (implicit coupling keeps one set for all passes of a
     window, so that the window's fixed-point map is continuous: a cell whose volume fraction
