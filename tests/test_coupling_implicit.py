@@ -131,14 +131,15 @@ def test_iqn_imvj_keeps_the_jacobian_when_the_cells_change():
 
 
 def test_iqn_imvj_state_round_trips():
-    """A checkpoint's accelerator state (``get_state`` / ``set_state``) gives the same next
-    update."""
+    """A checkpoint's accelerator state (``get_state``, packed as the checkpoint packs the
+    loop's state, ``set_state``) gives the same next update."""
+    from coupler.state import pack, unpack
     n = 5
     A, b, _ = linear_problem(n, 1.2, seed=7)
     a1 = IQNIMVJ(0.5, reuse=2, filter=1e-10)
     passes_to_converge(a1, A, b, np.zeros(n))
     a2 = IQNIMVJ(0.5, reuse=2, filter=1e-10)
-    a2.set_state(a1.get_state())
+    a2.set_state(unpack(*pack(a1.get_state())))
     cells, col = np.arange(n), np.ones(1)
     x = np.ones((n, 1))
     xt = (A @ x[:, 0] + b + 1.0).reshape(n, 1)
