@@ -140,6 +140,7 @@ def heave(duration):
     print(f"\n2-D heaving block, {duration:g} s, tolerance 1e-5, max 60 passes\n")
     header()
     cases = [("iqn-ils, force (default)", 'coupling.accelerator="iqn-ils"', "force"),
+             ("iqn-imvj, force", 'coupling.accelerator="iqn-imvj"', "force"),
              ("aitken, force", 'coupling.accelerator="aitken"', "force"),
              ("constant 0.5, force", 'coupling.accelerator="constant"', "force"),
              ("iqn-ils, ice fields", 'coupling.accelerator="iqn-ils"', "ice"),
@@ -203,8 +204,9 @@ def light():
 
 
 def three_d(duration):
-    """iqn-ils / aitken on the force, and the legacy scheme, on the 3-D smoke scenes with
-    their own tolerances (bouncing block rigid and lammps, single floe in waves)."""
+    """iqn-ils / iqn-imvj / aitken on the force, and the legacy scheme, on the 3-D smoke
+    scenes with their own tolerances (bouncing block rigid and lammps, single floe in
+    waves)."""
     from coupler.config import load_scene
 
     for cfg in ("bouncing_block_rigid_smoke", "bouncing_block_smoke", "single_floe_waves_smoke"):
@@ -215,6 +217,7 @@ def three_d(duration):
         print(f"\n{cfg}, {duration:g} s, tolerance {sc0.coupling.tolerance:g}\n")
         header()
         for name, sets in (("iqn-ils, force (default)", []),
+                           ("iqn-imvj, force", ['coupling.accelerator="iqn-imvj"']),
                            ("aitken, force", ['coupling.accelerator="aitken"']),
                            ("legacy: aitken, ice fields, unscaled",
                             ['coupling.accelerator="aitken"', 'coupling.interface="ice"'])):

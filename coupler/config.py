@@ -198,9 +198,9 @@ class CouplingParams:
                        "windows are kept (on the same cells) for the next window's first update; "
                        "iqn-imvj: the Jacobian updates of this many past windows (on the cells "
                        "they share with the window).")
-    filter: float = param(1e-2, ge=0, lt=1, doc="iqn-ils, iqn-imvj: QR filter; a secant column whose part "
-                          "orthogonal to the newer columns is below this fraction of its norm is "
-                          "dropped (near-dependent).")
+    filter: float = param(1e-2, ge=0, lt=1, doc="iqn-ils, iqn-imvj: QR filter; a secant column "
+                          "whose part orthogonal to the newer columns is below this fraction of "
+                          "its norm is dropped (near-dependent).")
     halo: int = param(2, unit="cells", ge=0, doc="Cells around the ice-covered ones whose wave "
                       "fields are sent to the ice.")
     window_fraction: float = param(0.1, ge=0, le=1, doc="Coupled scenes: windows are capped at "

@@ -13,8 +13,8 @@ import pytest
 from coupler.config import CouplingParams, scene_from_text
 from coupler.inprocess import LocalPair
 from coupler.implicit import (WAVE_LAYOUT, AitkenRelaxation, ConstantRelaxation, IQNILS,
-                              IQNIMVJ, InterfaceScales, _qr_filter, implicit_window, interface_matrix,
-                              make_accelerator)
+                              IQNIMVJ, InterfaceScales, _qr_filter, implicit_window,
+                              interface_matrix, make_accelerator)
 from coupler.errors import SimulationError
 from coupler.fields import WaveFields
 
