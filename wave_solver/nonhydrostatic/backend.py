@@ -317,12 +317,12 @@ class NonhydrostaticWaves(WaveBackend):
         if want is None:
             return None
         cells = np.asarray(want, dtype=np.int64)
-        fields = self._fields(cells, ice, t0, t1, ice_lid)
+        fields = self._fields(cells, ice, t0, t1)
         # what the ice side receives as wave1 now is its wave0 in the next window
         self._sent = _this_window(self._sent, t0, t1, fields)
         return fields
 
-    def _fields(self, cells, ice, t0, t1, ice_lid=None):
+    def _fields(self, cells, ice, t0, t1):
         """eta and the fluid force of the cells asked for in the window [t0, t1] (s).
 
         The lid pressure is its mean over the window (``lid.Lid.impulse``), so that the
@@ -342,10 +342,9 @@ class NonhydrostaticWaves(WaveBackend):
         rho g ((e0 + e1) / 2 - mean z_b) dx dy. That mean, not rho g (e1 - z_b1) dx dy, is
         what is subtracted from the window-mean lid force: with the end value the force kept
         rho g A (z_b1 - mean z_b) = rho g A w dt / 2, a force along the velocity, i.e. a
-        negative heave damping rho g A dt / 2 that grows with the window. Mean z_b is the
-        ice lid's own (``objects.IceLid.mean_zb``, its velocity linear in the window); where
-        it has none (explicit coupling, objects) the lid moves at a constant w in the window
-        and ``lid.zb`` is its z_b1 at t1 (``lid.Lid.end_step``): z_b1 - w (t1 - t0) / 2.
+        negative heave damping rho g A dt / 2 that grows with the window. The lid moves
+        linearly in a window (``objects.IceLid``) and ``lid.zb`` is its z_b1 at t1
+        (``lid.Lid.end_step``), so mean z_b = z_b1 - w (t1 - t0) / 2.
         """
         m = self.model
         g = m.grid
@@ -370,9 +369,6 @@ class NonhydrostaticWaves(WaveBackend):
                 hit = prev.cells[pos] == np.arange(e.size)
                 e0 = np.where(hit, np.asarray(prev.eta)[pos], e)
             zb_mean = zb - 0.5 * lid.w.ravel() * (t1 - t0)
-            if ice_lid is not None:
-                own = ice_lid.mean_zb().ravel()
-                zb_mean = np.where(np.isfinite(own), own, zb_mean)
             buoy = m.rho * m.g * (0.5 * (e0 + e) - zb_mean) * g.dx * g.dy
             F[:, 2] -= np.where(cov, buoy, 0.0)
             eta_all = np.where(cov, e, eta_all)

@@ -112,23 +112,17 @@ class IceLid:
     """Lid from the ice backend's ``IceFields`` of one window [t0, t1] (s).
 
     Explicit coupling (``t1`` None): the fields hold at t0 and the lid moves on from there at
-    their velocity, z_b(t) = z_b + w (t - t0). Implicit coupling (``t1`` given): the fields
-    are the ice's answer for t1 and ``prev`` those it held at t0 (the last window's); the
-    lid's velocity goes linearly from prev's u0 at t0 to the iterate's u1 at t1, and z_b is
-    its integral back from z_b1 at t1,
-
-        z_b(t) = z_b1 - w0 (t1 - t) - (w1 - w0) ((t1 - t0)^2 - (t - t0)^2) / (2 (t1 - t0)),
-
-    so the fluid's velocity under the lid changes by u1 - u0 within the window: the
-    window-mean lid pressure carries the added-mass impulse A (u1 - u0) of the window the
-    ice integrates (a velocity held constant over each window moves that impulse to the
-    window's start, half a window early for the ice: a damping A omega^2 (t1 - t0) / 2 in
-    heave). The velocities are used rather than the chord (z_b1 - z_b0) / (t1 - t0)
-    because a bonded floe's binned z_b (its lowest element's extent in the cell) jumps when
-    another element becomes the lowest. Cells without a value at t0 move at their t1
-    velocity throughout. Unlike the mean of the two ends, the linear velocity replies in full
-    to a velocity that alternates from window to window: a bonded floe at fine cells can
-    develop such an alternation at long windows (benchmarks/README_bouncing.md).
+    their vertical velocity, z_b(t) = z_b + w (t - t0). Implicit coupling (``t1`` given): the
+    fields are the ice's answer for t1 and ``prev`` those it held at t0 (the last window's);
+    the lid moves at the trapezoidal mean w = (w0 + w1) / 2 of the two fields' vertical
+    velocities and reaches z_b1 at t1, z_b(t) = z_b1 - w (t1 - t), so the fluid sees the
+    window's mean velocity (second order in the window). The velocities are used rather than
+    the chord (z_b1 - z_b0) / (t1 - t0) because a bonded floe's binned z_b (its lowest
+    element's extent in the cell) jumps when another element becomes the lowest. Holding the end velocity over the whole window instead
+    leads the floe's motion by half a window, which through the added mass A33 acts as a
+    negative damping A33 omega^2 (t1 - t0) / 2 (bouncing block smoke, 0.19 s windows: first
+    half-cycle ratio 0.90 against 0.73 converged; with the mean velocity 0.80). Cells without
+    a value at t0 go back from t1 at their own velocity.
 
     ``cover``: the covered cells to use (implicit coupling keeps one set for all passes of a
     window, so that the window's fixed-point map is continuous: a cell whose volume fraction
@@ -164,34 +158,15 @@ class IceLid:
                 self.zb0[hit], self.vel[hit] = z, v
                 keep |= hit
             self.cells, self.zb0, self.vel = self.cells[keep], self.zb0[keep], self.vel[keep]
-        self.t1 = None if t1 is None else float(t1)
-        self.vel0 = self.vel.copy()  # m/s: the velocity at t0 (the window's start)
         if t1 is not None:
+            dt = float(t1) - self.t0
+            w = self.vel[:, 2]
             if prev is not None and prev.cells.size:
                 pos = np.minimum(np.searchsorted(prev.cells, self.cells), prev.cells.size - 1)
                 hit = prev.cells[pos] == self.cells
-                self.vel0[hit] = np.asarray(prev.velocity)[pos[hit]]
-            self.zb0 = self.zb0 - 0.5 * (self.vel0[:, 2] + self.vel[:, 2]) * (self.t1 - self.t0)
-
-    def _at(self, t):
-        """(z_b, velocity) of the lid's cells at t (s)."""
-        s = t - self.t0
-        if self.t1 is None:
-            return self.zb0 + self.vel[:, 2] * s, self.vel
-        tau = self.t1 - self.t0
-        dv = self.vel - self.vel0
-        return (self.zb0 + self.vel0[:, 2] * s + dv[:, 2] * s * s / (2 * tau),
-                self.vel0 + dv * (s / tau))
-
-    def mean_zb(self) -> np.ndarray:
-        """z_b (m) averaged over the window [t0, t1], per interior column (ny, nx); NaN
-        outside the lid's cells, and everywhere under explicit coupling (no t1)."""
-        g = self.grid
-        out = np.full(g.nx * g.ny, np.nan)
-        if self.t1 is not None:
-            tau = self.t1 - self.t0
-            out[self.cells] = self.zb0 + tau * (self.vel0[:, 2] / 3 + self.vel[:, 2] / 6)
-        return out.reshape(g.ny, g.nx)
+                w = np.where(hit, 0.5 * (w + np.asarray(prev.velocity)[pos, 2]), w)
+            self.vel[:, 2] = w
+            self.zb0 = self.zb0 - w * dt
 
     def __call__(self, t):
         g = self.grid
@@ -199,11 +174,10 @@ class IceLid:
         zb = np.zeros(g.nx * g.ny)
         wb = np.zeros(g.nx * g.ny)
         uo = np.zeros((g.nx * g.ny, 3))
-        z, v = self._at(t)
         mask[self.cells] = 1
-        zb[self.cells] = z
-        wb[self.cells] = v[:, 2]
-        uo[self.cells] = v
+        zb[self.cells] = self.zb0 + self.vel[:, 2] * (t - self.t0)
+        wb[self.cells] = self.vel[:, 2]
+        uo[self.cells] = self.vel
         return (mask.reshape(g.ny, g.nx), zb.reshape(g.ny, g.nx), wb.reshape(g.ny, g.nx),
                 uo.reshape(g.ny, g.nx, 3))
 
