@@ -41,6 +41,22 @@ def recv_role(hub: Hub, timeout=3.0):
     return peer, msg
 
 
+@pytest.fixture
+def links():
+    """Link(...) that the test's teardown closes even when the test fails: a link's heartbeat
+    thread left running would end the test process (``os._exit(3)``) once the closed hub has
+    been silent for its hang_timeout, taking the whole session's report with it."""
+    made = []
+
+    def make(*a, **k):
+        made.append(Link(*a, **k))
+        return made[-1]
+
+    yield make
+    for link in made:
+        link.close(0)
+
+
 @pytest.fixture(params=["ipc", "tcp-curve"])
 def hub(request, tmp_path):
     keys = RunKeys.generate(curve=request.param == "tcp-curve")
@@ -52,14 +68,14 @@ def hub(request, tmp_path):
     h.close()
 
 
-def test_impostor_first_cannot_take_the_role_nor_lock_out_the_real_one(hub):
+def test_impostor_first_cannot_take_the_role_nor_lock_out_the_real_one(hub, links):
     keys = hub.keys
     # the impostor connects first, with the role's name and a guessed token
     creds = keys.credentials("wave")
     bad = Credentials("wave", "0" * 32, creds.server_public, creds.public, creds.secret)
-    impostor = Link(hub.endpoint, "wave", heartbeat=None, credentials=bad)
+    impostor = links(hub.endpoint, "wave", heartbeat=None, credentials=bad)
     hello(impostor, "wave", bad.token)
-    real = Link(hub.endpoint, "wave", heartbeat=0.05, hang_timeout=60.0, credentials=creds)
+    real = links(hub.endpoint, "wave", heartbeat=0.05, hang_timeout=60.0, credentials=creds)
     hello(real, "wave", creds.token)
     peer, msg = recv_role(hub)
     assert (peer, msg.kind) == ("wave", "hello")
@@ -69,7 +85,7 @@ def test_impostor_first_cannot_take_the_role_nor_lock_out_the_real_one(hub):
     with pytest.raises(TimeoutError):
         impostor.recv(0.3)  # the impostor got nothing
     # a later hello with the right token cannot take the role either
-    second = Link(hub.endpoint, "wave", heartbeat=None, credentials=creds)
+    second = links(hub.endpoint, "wave", heartbeat=None, credentials=creds)
     hello(second, "wave", creds.token)
     with pytest.raises(TimeoutError):
         hub.recv(0.5)
@@ -78,10 +94,10 @@ def test_impostor_first_cannot_take_the_role_nor_lock_out_the_real_one(hub):
         x.close(0)
 
 
-def test_malformed_and_anonymous_messages_are_noise(hub):
+def test_malformed_and_anonymous_messages_are_noise(hub, links):
     keys = hub.keys
     c = keys.credentials("ice")
-    ice = Link(hub.endpoint, "ice", heartbeat=None, credentials=c)
+    ice = links(hub.endpoint, "ice", heartbeat=None, credentials=c)
     hello(ice, "ice", c.token)
     assert recv_role(hub)[0] == "ice"
     anon_keys = None
@@ -115,9 +131,9 @@ def test_malformed_and_anonymous_messages_are_noise(hub):
     ice.close(0)
 
 
-def test_heartbeats_count_only_from_the_role_holder(hub):
+def test_heartbeats_count_only_from_the_role_holder(hub, links):
     c = hub.keys.credentials("ice")
-    ice = Link(hub.endpoint, "ice", heartbeat=0.05, hang_timeout=60.0, credentials=c)
+    ice = links(hub.endpoint, "ice", heartbeat=0.05, hang_timeout=60.0, credentials=c)
     hello(ice, "ice", c.token)
     assert recv_role(hub)[0] == "ice"
     time.sleep(0.3)
@@ -138,7 +154,7 @@ def test_heartbeats_count_only_from_the_role_holder(hub):
         f.close(0)
 
 
-def test_curve_refuses_peers_without_the_run_key(tmp_path):
+def test_curve_refuses_peers_without_the_run_key(tmp_path, links):
     keys = RunKeys.generate(curve=True)
     logged = []
     with Hub("tcp://127.0.0.1:0", keys=keys, log=logged.append) as hub:
@@ -154,15 +170,15 @@ def test_curve_refuses_peers_without_the_run_key(tmp_path):
         assert hub._auth.denied >= 1 and any("unknown CURVE key" in m for m in logged)
         # the wave key cannot claim the ice role, even with the ice token
         w = keys.credentials("wave")
-        cross = Link(hub.endpoint, "ice", heartbeat=None,
-                     credentials=Credentials("ice", keys.tokens["ice"], w.server_public,
-                                             w.public, w.secret))
+        cross = links(hub.endpoint, "ice", heartbeat=None,
+                      credentials=Credentials("ice", keys.tokens["ice"], w.server_public,
+                                              w.public, w.secret))
         hello(cross, "ice", keys.tokens["ice"])
         with pytest.raises(TimeoutError):
             hub.recv(1.0)
         assert any("another key" in m for m in logged)
         c = keys.credentials("ice")
-        ice = Link(hub.endpoint, "ice", heartbeat=None, credentials=c)
+        ice = links(hub.endpoint, "ice", heartbeat=None, credentials=c)
         hello(ice, "ice", c.token)
         assert hub.recv(3.0)[0] == "ice"
         for s in (plain, stranger):
