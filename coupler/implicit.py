@@ -342,6 +342,14 @@ class IQNIMVJ(_QuasiNewton):
         self.chunks = [tuple(np.asarray(a) for a in c) for c in state["chunks"]]
         self.used = int(state["used"])
 
+    def start_window(self):
+        super().start_window()
+        self.zcols: list[np.ndarray] = []  # W - J_{m-1} V per column of ``cols``
+
+    def regrid(self, cells, new):
+        super().regrid(cells, new)
+        self.zcols = [w - self._j_prev(v, new) for v, w in self.cols]
+
     def _j_prev(self, r, cells):
         """J_{m-1} r for r (n, width) on ``cells`` (scaled)."""
         out = (1.0 - self.omega) * r
@@ -350,22 +358,26 @@ class IQNIMVJ(_QuasiNewton):
             out = out + _rows_on(np.tensordot(c, Z, axes=(0, 0)), pc, cells)
         return out
 
-    def _window_terms(self, cells):
-        """(Z = W - J_{m-1} V, Q, R) of the window's columns that the QR filter keeps."""
+    def _window_terms(self):
+        """(Z = W - J_{m-1} V, Q, R) of the window's columns that the QR filter keeps (Z from
+        ``zcols``: J_{m-1} does not change within a window)."""
         V = np.stack([v.ravel() for v, _ in self.cols], axis=1)
         keep, Q, R = _qr_filter(V, self.eps)
         if not keep:
             return None
-        Z = np.stack([self.cols[j][1] - self._j_prev(self.cols[j][0], cells) for j in keep])
-        return Z, Q, R
+        return np.stack([self.zcols[j] for j in keep]), Q, R
 
     def update(self, x, xt, cells, colscale):
         r = (xt - x) / colscale
+        n = len(self.cols)
         self._push(r, xt / colscale)
+        if len(self.cols) > n:  # the new column's W - J_{m-1} V, once
+            v, w = self.cols[0]
+            self.zcols.insert(0, w - self._j_prev(v, cells))
         dx = self._j_prev(r, cells)
         self.used = 0
         if self.cols:
-            t = self._window_terms(cells)
+            t = self._window_terms()
             if t is not None:
                 Z, Q, R = t
                 self.used = Z.shape[0]
@@ -376,7 +388,7 @@ class IQNIMVJ(_QuasiNewton):
     def end_window(self, cells):
         if self.reuse <= 0 or not self.cols:
             return
-        t = self._window_terms(cells)
+        t = self._window_terms()
         if t is None:
             return
         Z, Q, R = t
