@@ -182,3 +182,54 @@ def test_correction_takes_the_central_gradient_along_the_axes_where_it_crosses_a
                                            atol=1e-14)
     assert np.abs(out["matched"][0] - out["wide"][0]).min() > 1e-6
     np.testing.assert_allclose(out["lid"][2], out["matched"][2], rtol=1e-12)
+
+
+def _lid_state(m, level, draft=0.2):
+    """The fixed square's model with every column's top and the lid pressure set for a
+    water level ``level(x)`` (m, of the cell centres' x): open columns' surface at the level,
+    the lid at -draft, its pressure rho g (level + draft) (a stand-in model for
+    ``cell_forces``)."""
+    from types import SimpleNamespace
+
+    g = m.grid
+    x = (np.arange(g.nx) + 0.5) * g.dx
+    lev = np.broadcast_to(level(x)[None, :], (g.ny, g.nx))
+    cov = m.lid_mask != 0
+    D = m.D.copy()
+    D[g.interior] = m.h[g.interior] + np.where(cov, -draft, lev)
+    p = np.where(cov, RHO * G * (lev + draft), 0.0)
+    return SimpleNamespace(grid=g, lid=m.lid, lid_pressure=p, D=D, h=m.h, rho=m.rho,
+                           g=m.g), np.where(cov, lev, 0.0)
+
+
+def test_side_forces_measured_against_the_ice_level():
+    """The square's lid in water whose level is delta = -2 cm everywhere (a long trough; its
+    pressure rho g (d + delta)): against the level the lid pressure stands for (``level`` =
+    delta) no cell carries a side force; against the still water (z = 0) each west
+    edge cell carries rho g (d delta + delta^2 / 2) dy, outward in a trough, which cancels
+    only over a floe with sides all round (a field of floes sharing one covered region would
+    have its edge floes pulled apart)."""
+    b = basin(SQUARE.format(motion="fixed", extra=""))
+    m, d, delta = b.model, 0.2, -0.02
+    st, lev = _lid_state(m, lambda x: np.full_like(x, delta), d)
+    F = cell_forces(st, st.lid_pressure, level=lev)
+    scale = RHO * G * d ** 2 * DX
+    assert np.abs(F[..., :2]).max() < 1e-9 * scale
+    F0 = cell_forces(st, st.lid_pressure)
+    west = F0[:, 5, 0][m.lid_mask[:, 5] != 0]
+    np.testing.assert_allclose(west, RHO * G * (d * delta + delta ** 2 / 2) * DX, rtol=1e-9)
+    assert west.size == 6 and np.all(west < 0)
+    assert abs(F0[..., 0].sum()) < 1e-9 * scale
+
+
+def test_side_forces_of_a_closed_floe_in_a_sloping_level():
+    """A level sloping at s = 0.01 across the square: the x force summed over its cells is
+    the Froude-Krylov force -rho g V s of the displaced volume V (to the level's curvature,
+    zero here) whether the sides are measured against the ice level or against z = 0."""
+    b = basin(SQUARE.format(motion="fixed", extra=""))
+    m, d, s = b.model, 0.2, 0.01
+    st, lev = _lid_state(m, lambda x: s * (x - 0.8), d)
+    V = d * 0.36
+    for level in (lev, None):
+        fx = cell_forces(st, st.lid_pressure, level=level)[..., 0].sum()
+        assert fx == pytest.approx(-RHO * G * V * s, rel=0.05), (level is None, fx)

@@ -333,7 +333,9 @@ class NonhydrostaticWaves(WaveBackend):
         z_b + p_lid / (rho g) clipped into [z_b, z_t] of the cell, so the ice side's part of
         the lid force is rho g (eta - z_b) dx dy; the force returned is the rest: the lid
         pressure force minus that (the non-hydrostatic part of the lid pressure), the
-        horizontal pressure on the floe sides and the drag (``objects.cell_forces``). In open
+        horizontal pressure on the floe sides measured against the level the window-mean lid
+        pressure stands for, z_b + p_lid / (rho g) clipped as eta (``objects.cell_forces``
+        with ``level``: floes smaller than a cell share a covered region), and the drag. In open
         cells eta is the free surface and the force 0.
 
         The ice side holds the force over the next window and applies the buoyancy below an
@@ -353,13 +355,14 @@ class NonhydrostaticWaves(WaveBackend):
         lid = m.lid
         if lid is not None and lid.source is not None and np.any(lid.mask):
             cov = (lid.mask != 0).ravel()
-            F = objects.cell_forces(m, self._p_lid_mean).reshape(-1, 3)
             zb = lid.zb.ravel()
-            head = zb + lid.head.ravel()
             zt = np.full_like(zb, np.inf)
             if ice is not None and ice.cells.size:
                 zt[ice.cells] = ice.z_t
-            e = np.clip(head, zb, zt)
+            e = np.clip(zb + lid.head.ravel(), zb, zt)
+            lev = np.clip(zb + self._p_lid_mean.ravel() / (m.rho * m.g), zb, zt)
+            F = objects.cell_forces(m, self._p_lid_mean,
+                                    level=lev.reshape(g.ny, g.nx)).reshape(-1, 3)
             e0 = e.copy()
             prev = self._sent.get(round(t0, 9))
             if prev is not None and prev.cells.size:

@@ -182,7 +182,7 @@ class IceLid:
                 uo.reshape(g.ny, g.nx, 3))
 
 
-def cell_forces(model, p_lid=None) -> np.ndarray:
+def cell_forces(model, p_lid=None, level=None) -> np.ndarray:
     """Fluid force (N) on the lid of each column, (ny, nx, 3), from the state of ``model``.
 
     z: the lid pressure times the cell area, p_lid dx dy (p_lid = rho g H, the full gauge
@@ -190,14 +190,23 @@ def cell_forces(model, p_lid=None) -> np.ndarray:
     pressure on the floe sides, on the cell faces where the top of the water column steps
     (the top: z_b under ice, eta in open water): a face between columns a (west) and b
     (east) with tops z_a < z_b carries a wall z_a..z_b of a's ice, pushed by the mean of the
-    two top pressures (p_lid under ice, 0 at a free surface) less the still water's pressure
-    rho g (-z) between the two floe bottoms below z = 0 (z = 0 for an open column), with
-    -[(mean) (z_b - z_a) - rho g (min(z_a, 0)^2 - min(z_b, 0)^2) / 2] dy, and symmetrically;
-    plus the log-law drag stress on the floe bottom (eq 9) times the area. The still water's
-    pressure over a body's whole wetted surface is its buoyancy, vertical (Archimedes), which
-    the ice side applies; a lid's sides alone would hold a horizontal part of it wherever the
-    sides of one floe do not close (floes sharing a covered region, a tilted floe bottom that
-    carries no horizontal pressure here).
+    two top pressures (p_lid under ice, 0 at a free surface) less the hydrostatic pressure
+    rho g (e - z) of a's reference level e over the wall (up to e beside an open column):
+    -[(mean) (z_b - z_a) - rho g ((e - z_a)^2 - max(e - z_b, 0)^2) / 2] dy, and
+    symmetrically; plus the log-law drag stress on the floe bottom (eq 9) times the area.
+
+    ``level`` None: e = 0, the still water. Its pressure over a body's whole wetted surface is
+    the buoyancy, vertical (Archimedes), which the ice side applies, so the sides must not
+    hold a horizontal part of it; that holds for a floe with walls all round, not for floes
+    that share a covered region, whose inner sides lie inside the covered cells: in a level
+    delta each edge of the region would carry rho g (d delta + delta^2 / 2) per metre (d
+    the draft), pulling the edge floes apart in a trough. ``level`` (m, (ny, nx)): e of each
+    covered column, the level its lid pressure stands for; the walls then carry only the
+    level's step across the region's edge, and every face between two covered columns
+    carries the level's difference over the depth their ice reaches below it,
+    rho g (e_b - e_a) d_ab dy, half on each column: the horizontal Froude-Krylov force
+    -rho g V grad(e) on the ice inside a region. Over a floe with walls all round the two
+    give the same force to first order in the level (tests/test_nh_ice3d.py).
     Buoyancy is not subtracted here (see the backend's split). ``p_lid`` (ny, nx): the lid
     pressure to use (default the model's latest, ``Model.lid_pressure``; the backend passes
     the window mean, which holds the impulsive pressure of a change of the lid's velocity:
@@ -213,24 +222,44 @@ def cell_forces(model, p_lid=None) -> np.ndarray:
     F[..., 2] = p * A
     top = model.D[g.interior] - model.h[g.interior]
     pt = np.where(cov, p, 0.0)
-    # N/m: the still water's pressure rho g (-z) over a wall from a floe bottom up to z = 0
-    rest = 0.5 * model.rho * model.g * np.where(cov, np.minimum(top, 0.0), 0.0) ** 2
-    # x faces between interior columns
+    e = np.zeros_like(top) if level is None else np.where(cov, level, 0.0)
+    half = 0.5 * model.rho * model.g
+
+    def rest(e, lo, hi, covered):
+        """N/m: rho g (e - z) over a wall from lo up to hi (up to e beside an open column),
+        the part below e."""
+        return half * (np.maximum(e - lo, 0.0) ** 2
+                       - np.where(covered, np.maximum(e - hi, 0.0) ** 2, 0.0))
+
+    def level_step(ea, eb, za, zb, both):
+        """N/m: rho g (e_b - e_a) over the depth both columns' ice reaches below their mean
+        level, on a face between two covered columns (the level's gradient over the ice
+        that a shared covered region has no walls for); zero without ``level``."""
+        if level is None:
+            return 0.0
+        d = np.maximum(0.5 * (ea + eb) - np.maximum(za, zb), 0.0)
+        return np.where(both, 2.0 * half * (eb - ea) * d, 0.0)
+
+    # x faces between interior columns; the deeper column's ice carries the wall
     za, zb_ = top[:, :-1], top[:, 1:]
-    pm = 0.5 * (pt[:, :-1] + pt[:, 1:])
-    wall = ((zb_ - za) * pm - (rest[:, :-1] - rest[:, 1:])) * g.dy
-    west_deeper = (za < zb_) & cov[:, :-1]
-    east_deeper = (za > zb_) & cov[:, 1:]
-    F[:, :-1, 0] -= np.where(west_deeper, wall, 0.0)
-    F[:, 1:, 0] -= np.where(east_deeper, wall, 0.0)
+    pm = (zb_ - za) * 0.5 * (pt[:, :-1] + pt[:, 1:])
+    west = pm - rest(e[:, :-1], za, zb_, cov[:, 1:])
+    east = pm + rest(e[:, 1:], zb_, za, cov[:, :-1])
+    F[:, :-1, 0] -= np.where((za < zb_) & cov[:, :-1], west * g.dy, 0.0)
+    F[:, 1:, 0] -= np.where((za > zb_) & cov[:, 1:], east * g.dy, 0.0)
+    step = level_step(e[:, :-1], e[:, 1:], za, zb_, cov[:, :-1] & cov[:, 1:]) * g.dy
+    F[:, :-1, 0] -= 0.5 * step
+    F[:, 1:, 0] -= 0.5 * step
     if g.has_y:
         za, zb_ = top[:-1, :], top[1:, :]
-        pm = 0.5 * (pt[:-1, :] + pt[1:, :])
-        wall = ((zb_ - za) * pm - (rest[:-1, :] - rest[1:, :])) * g.dx
-        s_deeper = (za < zb_) & cov[:-1, :]
-        n_deeper = (za > zb_) & cov[1:, :]
-        F[:-1, :, 1] -= np.where(s_deeper, wall, 0.0)
-        F[1:, :, 1] -= np.where(n_deeper, wall, 0.0)
+        pm = (zb_ - za) * 0.5 * (pt[:-1, :] + pt[1:, :])
+        south = pm - rest(e[:-1, :], za, zb_, cov[1:, :])
+        north = pm + rest(e[1:, :], zb_, za, cov[:-1, :])
+        F[:-1, :, 1] -= np.where((za < zb_) & cov[:-1, :], south * g.dx, 0.0)
+        F[1:, :, 1] -= np.where((za > zb_) & cov[1:, :], north * g.dx, 0.0)
+        step = level_step(e[:-1, :], e[1:, :], za, zb_, cov[:-1, :] & cov[1:, :]) * g.dx
+        F[:-1, :, 1] -= 0.5 * step
+        F[1:, :, 1] -= 0.5 * step
     F[..., 0] += model.lid.drag_stress[..., 0] * A
     F[..., 1] += model.lid.drag_stress[..., 1] * A
     F[~cov] = 0.0
