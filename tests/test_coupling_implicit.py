@@ -257,10 +257,9 @@ def test_heaving_block_iqn_ils_needs_fewer_passes_than_aitken_same_trajectory():
     mass, so plain iteration diverges) at smoke size (dx = 1 m, 4 layers, 1 s, 20 windows),
     in one process, interface "force": every window reaches the tolerance 1e-6 with both
     accelerators; IQN-ILS needs at most 0.6x Aitken's passes per window on average (measured
-    2.9 against 6.9) and at most 7 in any window (the first, without past windows: 7 since the
-    lid's side forces carry the level's gradient between covered columns, which gives every
-    covered cell an x force; 6 before); the centre-of-mass heights of both agree to 2e-6 m at
-    every window end (4e-5 of the release height)."""
+    2.9 against 6.9) and at most 7 in any window (the first, without past windows); the
+    centre-of-mass heights of both agree to 2e-6 m at every window end (4e-5 of the release
+    height)."""
     q, zq = heave_run("iqn-ils")
     a, za = heave_run("aitken")
     iq, ia = np.array(q.iterations), np.array(a.iterations)

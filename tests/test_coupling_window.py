@@ -41,7 +41,7 @@ def test_heave_damping_converges_with_the_window(tmp_path):
     # measured 0.641, 0.684, 0.713; the wave step held at 0.025 s: 0.730, 0.730, 0.729
     assert r[0] < r[1] < r[2] < 0.86, r  # a window error shows as a ratio near or above 0.9
     # the step error shrinks faster than dt: a first-order error keeps the two differences
-    # equal; measured 0.67 and 0.70 of the first (side walls against z = 0 / the lid's level)
+    # equal; measured 0.70 of the first
     assert r[2] - r[1] < 0.85 * (r[1] - r[0]), r
 
 
