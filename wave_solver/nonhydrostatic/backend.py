@@ -329,10 +329,12 @@ class NonhydrostaticWaves(WaveBackend):
         impulsive pressure of a change of the lid's velocity at the window start (the
         added-mass force) reaches the ice. The split with the ice side: the ice adds the
         buoyancy rho g V_sub of its elements below the eta given here
-        (``ice_solver.buoyancy``). Under ice eta is the lid's head
-        z_b + p_lid / (rho g) clipped into [z_b, z_t] of the cell, so the ice side's part of
-        the lid force is rho g (eta - z_b) dx dy; the force returned is the rest: the lid
-        pressure force minus that (the non-hydrostatic part of the lid pressure), the
+        (``ice_solver.buoyancy``). Under ice eta is z_b + ``lid.head`` clipped into
+        [z_b, z_t] of the cell: ``lid.head`` is -z_b of the lid's latest stage (the solved
+        head is ``lid.excess``), so eta there is the still water level up to the lid's motion
+        within that stage, and the ice side's part of the lid force is rho g (eta - z_b) dx dy;
+        the force returned is the rest: the lid pressure force minus that (the lid pressure
+        above the still water's: the wave's and the non-hydrostatic part), the
         horizontal pressure on the floe sides measured against the level the window-mean lid
         pressure stands for, z_b + p_lid / (rho g) clipped as eta (``objects.cell_forces``
         with ``level``: floes smaller than a cell share a covered region), and the drag. In open
