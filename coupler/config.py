@@ -195,9 +195,10 @@ class CouplingParams:
                               "first pass of a window without secant history (aitken: its start "
                               "value; constant: every pass).")
     reuse: int = param(8, unit="windows", ge=0, doc="iqn-ils: the secant pairs of this many past "
-                       "windows are kept (on the same cells) for the next window's first update; "
-                       "iqn-imvj: the Jacobian updates of this many past windows (on the cells "
-                       "they share with the window).")
+                       "windows are kept (on the same cells and covered cells) for the next "
+                       "window's first update; iqn-imvj: the Jacobian updates of this many past "
+                       "windows (on the cells they share with the window, where the cover is "
+                       "the same).")
     filter: float = param(1e-2, ge=0, lt=1, doc="iqn-ils, iqn-imvj: QR filter; a secant column "
                           "whose part orthogonal to the newer columns is below this fraction of "
                           "its norm is dropped (near-dependent).")

@@ -35,6 +35,8 @@ from .fields import Grid, IceFields, WaveFields
 
 
 #: the ice fields as the implicit scheme's unknown, per cell: (name, components)
+#: no cells (the cover of a window without ice)
+_NO_CELLS = np.zeros(0, dtype=np.int64)
 ICE_LAYOUT = (("z_t", 1), ("z_b", 1), ("volume", 1), ("velocity", 3), ("acceleration", 3))
 #: the wave fields as the unknown (coupling.interface = "force"), per cell
 WAVE_LAYOUT = (("eta", 1), ("force", 3))
@@ -169,7 +171,7 @@ class ConstantRelaxation:
     def __init__(self, omega: float):
         self.omega = float(omega)
 
-    def start_window(self):
+    def start_window(self, cover=None):
         pass
 
     def regrid(self, cells, new):
@@ -196,7 +198,7 @@ class AitkenRelaxation(ConstantRelaxation):
 
     name = "aitken"
 
-    def start_window(self):
+    def start_window(self, cover=None):
         self.w = self.omega
         self.r_prev = None
 
@@ -225,9 +227,14 @@ class _QuasiNewton:
         self.eps = max(float(filter), 1e-12)
         self.used = 0  # columns used by the last update
 
-    def start_window(self):
+    def start_window(self, cover=None):
+        """A new window; ``cover``: its covered cells (sorted flat indices; None: none). A
+        cell whose cover differs from a past window's has another pass map there (a covered
+        cell's lid heaves against its ice, an open cell's ice floats on eta alone), so what
+        that window learnt does not hold on it."""
         self.cols: list[tuple[np.ndarray, np.ndarray]] = []
         self.prev = None
+        self.cover = _NO_CELLS if cover is None else np.asarray(cover, dtype=np.int64)
 
     def regrid(self, cells, new):
         self.cols = [(regrid(v, cells, new), regrid(w, cells, new)) for v, w in self.cols]
@@ -251,11 +258,11 @@ class IQNILS(_QuasiNewton):
     The window's fixed point x = H(x) (H: one coupled pass) is solved on the residual
     r(x) = H(x) - x. Pass k gives x~_k = H(x_k), r_k. The differences of successive passes,
     V = [r_k - r_{k-1}, ...] and W = [x~_k - x~_{k-1}, ...] (newest first, then the columns of
-    up to ``reuse`` past windows on the same cells), approximate the inverse Jacobian: the
+    up to ``reuse`` past windows on the same cells and the same covered cells), approximate the inverse Jacobian: the
     coefficients c = argmin |V c + r_k| (least squares in the scaled metric r / s, by QR) give
     x_{k+1} = x~_k + W c. A column is dropped when its part orthogonal to the newer columns is
     below ``filter`` times its norm (modified Gram-Schmidt, twice). Without columns (the first
-    pass of a run, or of a window whose cells changed, or reuse = 0) the update is the constant
+    pass of a run, or of a window whose cells or cover changed, or reuse = 0) the update is the constant
     relaxation x + omega r. On a linear map H(x) = A x + b with n unknowns, x_{n+1} is the fixed
     point (the columns span the space after n + 1 passes).
     """
@@ -264,27 +271,29 @@ class IQNILS(_QuasiNewton):
 
     def __init__(self, omega: float, reuse: int, filter: float):
         super().__init__(omega, reuse, filter)
-        self.past: list[tuple[np.ndarray, list]] = []  # (cells, [(dr, dxt), ...]) newest first
+        # (cells, covered cells, [(dr, dxt), ...]) of past windows, newest first
+        self.past: list[tuple[np.ndarray, np.ndarray, list]] = []
 
     def get_state(self) -> dict:
         """The columns kept from past windows (what the next window reuses)."""
         return {"past": self.past, "used": self.used}
 
     def set_state(self, state: dict) -> None:
-        self.past = [(c, [tuple(p) for p in cols]) for c, cols in state["past"]]
+        self.past = [(np.asarray(c), np.asarray(cov), [tuple(p) for p in cols])
+                     for c, cov, cols in state["past"]]
         self.used = int(state["used"])
 
     def end_window(self, cells):
         if self.reuse > 0 and self.cols:
-            self.past.insert(0, (cells.copy(), self.cols))
+            self.past.insert(0, (cells.copy(), self.cover.copy(), self.cols))
             del self.past[self.reuse:]
 
     def update(self, x, xt, cells, colscale):
         r = xt - x
         self._push(r, xt)
         cols = list(self.cols)
-        for pc, pcols in self.past:
-            if np.array_equal(pc, cells):
+        for pc, pcov, pcols in self.past:
+            if np.array_equal(pc, cells) and np.array_equal(pcov, self.cover):
                 cols.extend(pcols)
         self.used = 0
         if not cols:
@@ -323,8 +332,9 @@ class IQNIMVJ(_QuasiNewton):
     differences of the window's passes (as in ``IQNILS``) and J_0 = (1 - omega) I (the
     constant relaxation). The next guess is x_{k+1} = x~_k - J r_k, with J built from the
     window's columns on top of J_{m-1}. J_{m-1} is kept as its chunks (Z_j = W_j - J_{j-1}
-    V_j, V_j^+) of the last ``reuse`` windows, each on its own cells (a changed covered set
-    keeps the common cells' rows). Unlike IQN-ILS, what a past window learnt about a mode
+    V_j, V_j^+) of the last ``reuse`` windows, each on its own cells: a changed set of cells
+    keeps the common cells' rows, less those whose cover differs between that window and this
+    one (there J_0 holds until the window's own columns span them). Unlike IQN-ILS, what a past window learnt about a mode
     stays in J when the window's own columns span other modes: a field of floes has a
     collective heave mode whose added mass is many times the floes' mass, and local ones.
     """
@@ -333,7 +343,8 @@ class IQNIMVJ(_QuasiNewton):
 
     def __init__(self, omega: float, reuse: int, filter: float):
         super().__init__(omega, reuse, filter)
-        self.chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (cells, Z, V^+)
+        # (cells, covered cells, Z, V^+) of past windows, newest first
+        self.chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
 
     def get_state(self) -> dict:
         return {"chunks": self.chunks, "used": self.used}
@@ -342,9 +353,12 @@ class IQNIMVJ(_QuasiNewton):
         self.chunks = [tuple(np.asarray(a) for a in c) for c in state["chunks"]]
         self.used = int(state["used"])
 
-    def start_window(self):
-        super().start_window()
+    def start_window(self, cover=None):
+        super().start_window(cover)
         self.zcols: list[np.ndarray] = []  # W - J_{m-1} V per column of ``cols``
+        # per chunk, its cells whose cover is that of this window (the rows it applies on)
+        self._agree = [np.isin(pc, pcov) == np.isin(pc, self.cover)
+                       for pc, pcov, _, _ in self.chunks]
 
     def regrid(self, cells, new):
         super().regrid(cells, new)
@@ -353,9 +367,13 @@ class IQNIMVJ(_QuasiNewton):
     def _j_prev(self, r, cells):
         """J_{m-1} r for r (n, width) on ``cells`` (scaled)."""
         out = (1.0 - self.omega) * r
-        for pc, Z, Vp in self.chunks:
-            c = np.tensordot(Vp, _rows_on(r, cells, pc), axes=([1, 2], [0, 1]))
-            out = out + _rows_on(np.tensordot(c, Z, axes=(0, 0)), pc, cells)
+        for (pc, _, Z, Vp), ok in zip(self.chunks, self._agree):
+            rp = _rows_on(r, cells, pc)
+            rp[~ok] = 0.0
+            c = np.tensordot(Vp, rp, axes=([1, 2], [0, 1]))
+            jr = np.tensordot(c, Z, axes=(0, 0))
+            jr[~ok] = 0.0
+            out = out + _rows_on(jr, pc, cells)
         return out
 
     def _window_terms(self):
@@ -393,7 +411,7 @@ class IQNIMVJ(_QuasiNewton):
             return
         Z, Q, R = t
         Vp = np.linalg.solve(R, Q.T).reshape((Z.shape[0],) + Z.shape[1:])
-        self.chunks.insert(0, (cells.copy(), Z, Vp))
+        self.chunks.insert(0, (cells.copy(), self.cover.copy(), Z, Vp))
         del self.chunks[self.reuse:]
 
 
@@ -440,7 +458,7 @@ def make_accelerator(c):
 
 
 def implicit_window(c, accel, scales: InterfaceScales, ice0: IceFields, wave_prev,
-                    wave_step, ice_step, restore, t0: float):
+                    wave_step, ice_step, restore, t0: float, cell_area: float | None = None):
     """One implicit window: repeat the coupled pass until the interface residual
     (``InterfaceScales.residual``) is at most ``c.tolerance``.
 
@@ -453,7 +471,9 @@ def implicit_window(c, accel, scales: InterfaceScales, ice0: IceFields, wave_pre
     The covered cells may change between passes: the unknown lives on the union of the cells
     seen in the window (zero rows = no ice). Returns (wave1, ice1, wave_series, ice_series,
     passes, residual); raises SimulationError when ``c.max_iterations`` passes do not reach
-    the tolerance or the residual is not finite.
+    the tolerance or the residual is not finite. ``cell_area`` (m^2): the grid's, for the
+    window's covered cells (those of ice0, as the wave side takes them), which the accelerator
+    keys its reuse of past windows on (None: no cover).
     """
     force = c.interface == "force"
     layout = WAVE_LAYOUT if force else ICE_LAYOUT
@@ -469,7 +489,10 @@ def implicit_window(c, accel, scales: InterfaceScales, ice0: IceFields, wave_pre
     scales.observe(x)
     sq = scales.scales()
     colscale = scales.columns(sq)
-    accel.start_window()
+    cover = None
+    if cell_area is not None and ice0 is not None and ice0.cells.size:
+        cover = np.asarray(ice0.cells, dtype=np.int64)[ice0.covered(cell_area)]
+    accel.start_window(cover)
     residual = np.inf
     for it in range(1, c.max_iterations + 1):
         if force:

@@ -46,6 +46,11 @@ Stops (SimulationError naming the floe, the time and the cause): a non-finite st
 above ``MAX_SPEED``, a floe reaching the sea bed or leaving the grid, a contact deeper than
 ``max_overlap`` of the thickness (floes driven through each other or rafting: the contact
 model has no vertical contact), a window whose kinetic energy grows by more than ``ke_jump``.
+In implicit coupling a pass may be replaced (``restore``) before the coordinator accepts it:
+the kinetic-energy check of such a pass stops the run only once the pass is kept (at the next
+``save``, ``advance``, checkpoint or ``finish``), since a first pass that lands far from the
+window's fixed point (a cell newly covered, its lid taking the ice's velocity) is part of the
+iteration, not a state of the run.
 Floes that overlap each other or a wall at t = 0 are refused (ConfigError).
 
 At t = 0 each floe floats at the solid-ice draft t rho_i / rho_w in still water, raised by
@@ -115,7 +120,7 @@ class RigidParams:
                                "each other, rafting).")
     ke_jump: float = param(1.0e3, gt=1, doc="A window whose kinetic energy grows by more than "
                            "this factor (above a floor: every floe at 1 cm/s + 0.1 g window) "
-                           "stops the run.")
+                           "stops the run (in implicit coupling, once its pass is kept).")
 
     def validate(self, scene, key):
         for i, f in enumerate(scene.ice.floes):  # an [ice.field] makes boxes and discs
@@ -379,6 +384,7 @@ class RigidIce(IceBackend):
         self._check_start()
         self._rows: list[tuple] = []
         self._saved = None
+        self._pending = None  # the kinetic-energy stop of a pass that may yet be replaced
         self._outline_setup(specs)
         s = self.state
         s["F"], s["T"] = self._forces(s["X"], s["R"], s["P"], s["L"], None, 0.0,
@@ -540,6 +546,7 @@ class RigidIce(IceBackend):
         return float(self._limit)
 
     def advance(self, t0, t1, nsub, wave0, wave1):
+        self._kept()
         if nsub < 1 or not t1 > t0:
             raise SimulationError(f"rigid ice: bad window [{t0}, {t1}] s with {nsub} substeps")
         s = self.state
@@ -585,7 +592,11 @@ class RigidIce(IceBackend):
             L += 0.5 * dt * T
         u, _, vt = np.linalg.svd(R)
         R = u @ vt
-        self._check(t0, t1, X, R, P, L, ke0)
+        jump = self._check(t0, t1, X, R, P, L, ke0)
+        if jump is not None:
+            if self._saved is None or self._saved_state["t"] != t0:
+                raise SimulationError(jump)
+            self._pending = jump  # an iterate of an implicit window (``save`` at t0)
         self.state = {"X": X, "R": R, "P": P, "L": L, "F": F, "T": T, "t": t1}
         self._record()
         return self._fields() if self.grid is not None else None
@@ -596,6 +607,9 @@ class RigidIce(IceBackend):
                       + np.einsum("ni,ni->n", self._omega(R, L), L))
 
     def _check(self, t0, t, X, R, P, L, ke0):
+        """Stop (SimulationError) on a non-finite state, a speed above ``MAX_SPEED`` or a floe
+        at the sea bed; returns the message of a kinetic-energy growth above ``ke_jump``
+        (None: none), which ``advance`` raises or keeps for when the pass is kept."""
         v = np.linalg.norm(P / self.mass[:, None], axis=1)
         bad = ~(np.all(np.isfinite(X), axis=1) & np.all(np.isfinite(P), axis=1)
                 & np.all(np.isfinite(L), axis=1))
@@ -622,11 +636,17 @@ class RigidIce(IceBackend):
         floor = 0.5 * float(self.mass.sum()) * vf * vf
         if ke1.sum() > self.p.ke_jump * (ke0.sum() + floor):
             i = int(np.argmax(ke1 - ke0))
-            raise SimulationError(
-                f"rigid ice at t = {t:.6g} s: floe {i} ({self.names[i]}) kinetic energy rose "
-                f"from {ke0[i]:.4g} J to {ke1[i]:.4g} J in one window (all floes: "
-                f"{ke0.sum():.4g} -> {ke1.sum():.4g} J, more than ice.rigid.ke_jump = "
-                f"{self.p.ke_jump:g} times): unstable substep or blow-up")
+            return (f"rigid ice at t = {t:.6g} s: floe {i} ({self.names[i]}) kinetic energy "
+                    f"rose from {ke0[i]:.4g} J to {ke1[i]:.4g} J in one window (all floes: "
+                    f"{ke0.sum():.4g} -> {ke1.sum():.4g} J, more than ice.rigid.ke_jump = "
+                    f"{self.p.ke_jump:g} times): unstable substep or blow-up")
+        return None
+
+    def _kept(self):
+        """The last pass is kept (no ``restore`` since): its kinetic-energy stop, if any."""
+        if self._pending is not None:
+            msg, self._pending = self._pending, None
+            raise SimulationError(msg)
 
     # --------------------------------------------------------------------------- output
     def _fields(self) -> IceFields:
@@ -744,13 +764,19 @@ class RigidIce(IceBackend):
                         -self.thickness * self.density / self.rho_w + 0.5 * self.thickness,
                         math.nan)
 
+    def finish(self):
+        self._kept()
+        return super().finish()
+
     def save(self):
+        self._kept()
         self._saved_state = copy.deepcopy(self.state)
         self._saved_pairs = self.contacts.pairs.copy()
         self._saved = len(self._rows)
         self._saved_snap = self._next_snap
 
     def get_state(self):
+        self._kept()
         c = self.contacts
         st = c.stats
         return {"bodies": self.state, "next_snap": self._next_snap, "pairs": c.pairs,
@@ -765,10 +791,12 @@ class RigidIce(IceBackend):
         c._built, c._cand = state["verlet"]
         c.stats.count, c.stats.dissipated, c.stats.onsets = state["stats"]
         self._rows, self._saved = [], None
+        self._pending = None
 
     def restore(self):
         if self._saved is None:
             raise SimulationError("rigid ice: restore without a previous save")
+        self._pending = None
         self.state = copy.deepcopy(self._saved_state)
         self.contacts.reset()
         self.contacts.pairs = self._saved_pairs.copy()

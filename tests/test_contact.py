@@ -6,6 +6,7 @@ second of simulated time."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -464,6 +465,34 @@ def test_energy_growth_stops_the_run():
     with pytest.raises(SimulationError, match=r"rigid ice at t = [0-9.]+ s: floe [01] "
                        r"\(ice\.floes\.[01]\) kinetic energy rose from .*ke_jump"):
         run_until(r, 0.1)
+
+
+def test_energy_growth_of_an_implicit_pass_stops_the_run_once_the_pass_is_kept():
+    """In implicit coupling a pass may be replaced (``restore``): the window check holds its
+    stop until the pass is kept. The pass that pumps energy in above, restored, leaves no
+    stop; run again and kept, it stops the run at the next window's ``save`` with the same
+    message, naming the floe and the window's end."""
+    r = Run(two_floes("box", e=1.0, gap=0.001))
+    ice = r.ice
+    ice.contacts.E *= 1e4
+    for _ in range(2000):
+        t0 = r.t
+        ice.save()
+        r.step()
+        if ice._pending is not None:
+            break
+    else:
+        pytest.fail("no window pumped energy in")
+    held = ice._pending
+    assert re.match(r"rigid ice at t = [0-9.]+ s: floe [01] \(ice\.floes\.[01]\) kinetic "
+                    r"energy rose from .*ke_jump", held)
+    ice.restore()
+    r.t = t0
+    ice.save()  # the replaced pass: nothing to stop for
+    r.step()
+    with pytest.raises(SimulationError) as e:
+        ice.save()
+    assert str(e.value) == held
 
 
 # ------------------------------------------------------------------------------ scene keys

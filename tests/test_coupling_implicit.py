@@ -36,14 +36,15 @@ def linear_problem(n, radius, seed):
     return A, b, np.linalg.solve(np.eye(n) - A, b)
 
 
-def passes_to_converge(accel, A, b, x0, tol=1e-9, maxit=200, cells=None):
+def passes_to_converge(accel, A, b, x0, tol=1e-9, maxit=200, cells=None, cover=None):
     """Passes x~ = A x + b until |x~ - x| <= tol |x*| scale (1-column layout, unit scales;
-    ``cells``: the unknowns' cell numbers, default 0..n-1); returns (passes, last x~)."""
+    ``cells``: the unknowns' cell numbers, default 0..n-1; ``cover``: the window's covered
+    cells); returns (passes, last x~)."""
     n = b.size
     cells = np.arange(n) if cells is None else np.asarray(cells)
     x = x0.reshape(n, 1).copy()
     col = np.ones(1)
-    accel.start_window()
+    accel.start_window(cover)
     for it in range(1, maxit + 1):
         xt = (A @ x[:, 0] + b).reshape(n, 1)
         if np.max(np.abs(xt - x)) <= tol:
@@ -128,6 +129,43 @@ def test_iqn_imvj_keeps_the_jacobian_when_the_cells_change():
     assert its["iqn-imvj"][0] <= n + 2
     assert its["iqn-imvj"][1] <= 4 and its["iqn-imvj"][2] == 2, its
     assert its["iqn-ils"][1] >= n + 1, its
+
+
+def test_a_cover_switch_keeps_past_windows_off_the_switched_cells():
+    """Two windows on cells 0..5 of one linear map; in the third, cell 5 is covered (a cell
+    whose lid now heaves against its ice has another pass map). IQN-ILS reuses past columns
+    only on the same cover: its first update in the third window is the constant relaxation
+    x + omega r (no column used), and with the cover unchanged it uses the past columns.
+    IQN-IMVJ keeps the past Jacobian on the cells whose cover did not change: on cell 5 its
+    first update is x + omega r, on the others not. Both still reach the fixed point."""
+    n = 6
+    A, b, _ = linear_problem(n, 1.5, seed=3)
+    open_, covered = np.arange(n - 1), np.arange(n)
+    cells, col = np.arange(n), np.ones(1)
+    x = np.ones((n, 1))
+    xt = (A @ x[:, 0] + b + 1.0).reshape(n, 1)
+    relaxed = x + 0.5 * (xt - x)
+    for make in (lambda: IQNILS(0.5, reuse=4, filter=1e-10),
+                 lambda: IQNIMVJ(0.5, reuse=4, filter=1e-10)):
+        first = {}
+        for cover in (open_, covered):
+            a = make()
+            _, x1 = passes_to_converge(a, A, b, np.zeros(n), cover=open_)
+            passes_to_converge(a, A, b - 0.3, x1, cover=open_)
+            a.start_window(cover)
+            first[len(cover)] = (a.update(x, xt, cells, col), a.used)
+            it, x3 = passes_to_converge(a, A, b + 0.4, x, cover=cover)
+            xs = np.linalg.solve(np.eye(n) - A, b + 0.4)
+            np.testing.assert_allclose(x3, xs, atol=1e-8 * np.abs(xs).max())
+        same, switched = first[n - 1][0], first[n][0]
+        if a.name == "iqn-ils":
+            assert first[n - 1][1] > 0 and first[n][1] == 0
+            np.testing.assert_allclose(switched, relaxed, rtol=1e-13)
+            assert np.abs(same - relaxed).max() > 1e-3
+        else:
+            np.testing.assert_allclose(switched[n - 1], relaxed[n - 1], rtol=1e-13)
+            assert abs(same[n - 1, 0] - relaxed[n - 1, 0]) > 1e-3
+            assert np.abs(switched[:n - 1] - relaxed[:n - 1]).max() > 1e-3
 
 
 def test_iqn_imvj_state_round_trips():
