@@ -83,3 +83,27 @@ def test_floe_dropped_onto_another_rafts_or_stops_naming_the_cause():
         assert ice.x[f == 1, 0].mean() < 5.0
         assert np.abs(ice.v).max() < 10.0
     ice.close()
+
+
+def test_energy_jump_of_an_implicit_pass_stops_the_run_once_the_pass_is_kept():
+    """The crushing push above on a floe of strong bonds (no avalanche) as the passes of
+    implicit windows (``save`` at each window's start): the pass whose kinetic energy jumps is
+    held, not raised; restored and run again, it stops the run at the next ``save`` with the
+    same message, naming the time and the floe."""
+    import math
+
+    sc, ice, push = _pushed(2e4, "sigma_c = 1.0e8")
+    dt, w, t = ice.stable_dt(), 0.02, 0.0
+    while t < 0.6 and ice._pending is None:
+        ice.save()
+        ice.advance(t, t + w, math.ceil(w / dt), push, push)
+        t += w
+    held = ice._pending
+    assert held is not None and "kinetic energy jumped" in held and "in floe 0" in held
+    ice.restore()
+    ice.save()  # the replaced pass: nothing to stop for
+    ice.advance(t - w, t, math.ceil(w / dt), push, push)
+    with pytest.raises(SimulationError) as e:
+        ice.save()
+    assert str(e.value) == held
+    ice.close()

@@ -124,7 +124,7 @@ class LammpsParams:
                              "bond avalanche.")
     ke_jump: float = param(1.0e3, gt=1, doc="A window whose kinetic energy grows by more than "
                            "this factor (above a floor: all elements at 1 cm/s + 0.1 g window) "
-                           "stops the run.")
+                           "stops the run (in implicit coupling, once its pass is kept).")
     max_speed: float = param(50.0, unit="m/s", gt=0, doc="An element faster than this stops "
                              "the run (blow-up).")
     avalanche: float = param(0.1, gt=0, le=1, doc="More than this fraction of the intact "
