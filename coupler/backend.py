@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .cf import Var
+from .errors import SimulationError
 from .fields import Grid, IceFields, WaveFields
 
 Series = dict[str, dict[str, np.ndarray]]
@@ -109,6 +110,25 @@ class WaveBackend(Backend):
 
 class IceBackend(Backend):
     """An ice solver: floes as rigid bodies or bonded elements (Orzech et al. 2018, section 2b)."""
+
+    #: a stop found at the end of a pass that a ``restore`` may still replace (``hold``)
+    held_stop: str | None = None
+
+    def hold(self, message: str, iterate: bool) -> None:
+        """A stop found at the end of a pass: raised now, or, for ``iterate`` (a pass of an
+        implicit window, which a ``restore`` may replace: its first pass after a cover switch
+        lands far from the window's fixed point by construction), held until the pass is
+        kept (``kept``). ``restore`` drops it (``held_stop = None``)."""
+        if not iterate:
+            raise SimulationError(message)
+        self.held_stop = message
+
+    def kept(self) -> None:
+        """The last pass is kept (no ``restore`` since; called at the next ``save``,
+        ``advance``, checkpoint and ``finish``): raise its held stop, if any."""
+        if self.held_stop is not None:
+            msg, self.held_stop = self.held_stop, None
+            raise SimulationError(msg)
 
     @abstractmethod
     def initialize(self, grid: Grid | None) -> IceFields | None:

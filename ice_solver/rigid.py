@@ -384,7 +384,6 @@ class RigidIce(IceBackend):
         self._check_start()
         self._rows: list[tuple] = []
         self._saved = None
-        self._pending = None  # the kinetic-energy stop of a pass that may yet be replaced
         self._outline_setup(specs)
         s = self.state
         s["F"], s["T"] = self._forces(s["X"], s["R"], s["P"], s["L"], None, 0.0,
@@ -546,7 +545,7 @@ class RigidIce(IceBackend):
         return float(self._limit)
 
     def advance(self, t0, t1, nsub, wave0, wave1):
-        self._kept()
+        self.kept()
         if nsub < 1 or not t1 > t0:
             raise SimulationError(f"rigid ice: bad window [{t0}, {t1}] s with {nsub} substeps")
         s = self.state
@@ -593,10 +592,8 @@ class RigidIce(IceBackend):
         u, _, vt = np.linalg.svd(R)
         R = u @ vt
         jump = self._check(t0, t1, X, R, P, L, ke0)
-        if jump is not None:
-            if self._saved is None or self._saved_state["t"] != t0:
-                raise SimulationError(jump)
-            self._pending = jump  # an iterate of an implicit window (``save`` at t0)
+        if jump is not None:  # a pass of an implicit window starts from a save at t0
+            self.hold(jump, self._saved is not None and self._saved_state["t"] == t0)
         self.state = {"X": X, "R": R, "P": P, "L": L, "F": F, "T": T, "t": t1}
         self._record()
         return self._fields() if self.grid is not None else None
@@ -641,12 +638,6 @@ class RigidIce(IceBackend):
                     f"{ke0.sum():.4g} -> {ke1.sum():.4g} J, more than ice.rigid.ke_jump = "
                     f"{self.p.ke_jump:g} times): unstable substep or blow-up")
         return None
-
-    def _kept(self):
-        """The last pass is kept (no ``restore`` since): its kinetic-energy stop, if any."""
-        if self._pending is not None:
-            msg, self._pending = self._pending, None
-            raise SimulationError(msg)
 
     # --------------------------------------------------------------------------- output
     def _fields(self) -> IceFields:
@@ -765,18 +756,18 @@ class RigidIce(IceBackend):
                         math.nan)
 
     def finish(self):
-        self._kept()
+        self.kept()
         return super().finish()
 
     def save(self):
-        self._kept()
+        self.kept()
         self._saved_state = copy.deepcopy(self.state)
         self._saved_pairs = self.contacts.pairs.copy()
         self._saved = len(self._rows)
         self._saved_snap = self._next_snap
 
     def get_state(self):
-        self._kept()
+        self.kept()
         c = self.contacts
         st = c.stats
         return {"bodies": self.state, "next_snap": self._next_snap, "pairs": c.pairs,
@@ -791,12 +782,12 @@ class RigidIce(IceBackend):
         c._built, c._cand = state["verlet"]
         c.stats.count, c.stats.dissipated, c.stats.onsets = state["stats"]
         self._rows, self._saved = [], None
-        self._pending = None
+        self.held_stop = None
 
     def restore(self):
         if self._saved is None:
             raise SimulationError("rigid ice: restore without a previous save")
-        self._pending = None
+        self.held_stop = None
         self.state = copy.deepcopy(self._saved_state)
         self.contacts.reset()
         self.contacts.pairs = self._saved_pairs.copy()

@@ -479,11 +479,11 @@ def test_energy_growth_of_an_implicit_pass_stops_the_run_once_the_pass_is_kept()
         t0 = r.t
         ice.save()
         r.step()
-        if ice._pending is not None:
+        if ice.held_stop is not None:
             break
     else:
         pytest.fail("no window pumped energy in")
-    held = ice._pending
+    held = ice.held_stop
     assert re.match(r"rigid ice at t = [0-9.]+ s: floe [01] \(ice\.floes\.[01]\) kinetic "
                     r"energy rose from .*ke_jump", held)
     ice.restore()

@@ -94,11 +94,11 @@ def test_energy_jump_of_an_implicit_pass_stops_the_run_once_the_pass_is_kept():
 
     sc, ice, push = _pushed(2e4, "sigma_c = 1.0e8")
     dt, w, t = ice.stable_dt(), 0.02, 0.0
-    while t < 0.6 and ice._pending is None:
+    while t < 0.6 and ice.held_stop is None:
         ice.save()
         ice.advance(t, t + w, math.ceil(w / dt), push, push)
         t += w
-    held = ice._pending
+    held = ice.held_stop
     assert held is not None and "kinetic energy jumped" in held and "in floe 0" in held
     ice.restore()
     ice.save()  # the replaced pass: nothing to stop for

@@ -98,7 +98,6 @@ class LammpsIce(IceBackend):
         self._limit = math.nan
         self._rec: dict[str, dict[str, list]] = {}
         self._saved = None
-        self._pending = None  # the kinetic-energy stop of a pass that may yet be replaced
         self.timing: list[tuple] = []
 
     # ------------------------------------------------------------------------- build
@@ -257,7 +256,7 @@ class LammpsIce(IceBackend):
 
     def advance(self, t0: float, t1: float, nsub: int, wave0: WaveFields | None,
                 wave1: WaveFields | None) -> IceFields | None:
-        self._kept()
+        self.kept()
         if nsub < 1 or not t1 > t0:
             raise SimulationError(f"lammps ice: bad window {t0}..{t1} s with {nsub} substeps")
         dt = (t1 - t0) / nsub
@@ -284,10 +283,8 @@ class LammpsIce(IceBackend):
         c3 = time.perf_counter()
         intact = m.intact_bonds()
         jump = self._check(t0, t1, x1, v1, ke0, intact)
-        if jump is not None:
-            if self._saved is None or self._saved[3] != t0:
-                raise SimulationError(jump)
-            self._pending = jump  # an iterate of an implicit window (``save`` at t0)
+        if jump is not None:  # a pass of an implicit window starts from a save at t0
+            self.hold(jump, self._saved is not None and self._saved[3] == t0)
         acc = (v1 - self.v) / (t1 - t0)
         broken = self.intact - intact
         self.x, self.v, self.intact, self.t = x1, v1, intact, t1
@@ -308,7 +305,7 @@ class LammpsIce(IceBackend):
         """Stop (SimulationError) on lost atoms, a non-finite state, the sea bed, a speed above
         ``max_speed`` or a bond avalanche; returns the message of a kinetic-energy growth
         above ``ke_jump`` (None: none), which a pass of an implicit window holds until it is
-        kept (``_kept``): the first pass after a cover switch lands far from the fixed point."""
+        kept (``IceBackend.kept``): the first pass after a cover switch lands far from the fixed point."""
         m = self.model
         jump = None
         where = f"lammps ice at t = {t1:.6g} s"
@@ -357,12 +354,6 @@ class LammpsIce(IceBackend):
                                   f"most of the broken ones in floe {self._most_broken()}: a "
                                   f"bond-breaking avalanche")
         return jump
-
-    def _kept(self):
-        """The last pass is kept (no ``restore`` since): its kinetic-energy stop, if any."""
-        if self._pending is not None:
-            msg, self._pending = self._pending, None
-            raise SimulationError(msg)
 
     def _most_broken(self) -> int:
         """The floe with the most broken bonds so far."""
@@ -566,7 +557,7 @@ class LammpsIce(IceBackend):
                 "floes/heave_period": period}
 
     def finish(self):
-        self._kept()
+        self.kept()
         attrs = {"bonds_intact": int(self.intact), "bonds_broken": int(self.model.nbonds0
                                                                        - self.intact)}
         if self.stress is not None:
@@ -587,7 +578,7 @@ class LammpsIce(IceBackend):
 
     # ------------------------------------------------------------------------- save/restore
     def save(self):
-        self._kept()
+        self.kept()
         self.model.save()
         self._saved = copy.deepcopy((self.x, self.v, self.intact, self.t, self._rec,
                                      self._pieces, self._next_output, self.stress,
@@ -596,7 +587,7 @@ class LammpsIce(IceBackend):
     def restore(self):
         if self._saved is None:
             raise SimulationError("lammps ice: restore() without a save()")
-        self._pending = None
+        self.held_stop = None
         self.model.restore()
         (self.x, self.v, self.intact, self.t, self._rec, self._pieces, self._next_output,
          self.stress, self._next_snap, self._water) = copy.deepcopy(self._saved)
@@ -607,7 +598,7 @@ class LammpsIce(IceBackend):
               "_water")
 
     def get_state(self):
-        self._kept()
+        self.kept()
         out = copy.deepcopy({k: getattr(self, k) for k in self._STATE})
         out["lammps"] = self.model.get_state()
         return out
@@ -617,7 +608,7 @@ class LammpsIce(IceBackend):
         for k in self._STATE:
             setattr(self, k, state[k])
         self._rec, self._saved = {}, None
-        self._pending = None
+        self.held_stop = None
 
     def close(self):
         if self.model is not None:
