@@ -198,7 +198,7 @@ class CouplingParams:
                        "windows are kept (on the same cells and covered cells) for the next "
                        "window's first update; iqn-imvj: the Jacobian updates of this many past "
                        "windows (on the cells they share with the window, where the cover is "
-                       "the same).")
+                       "the same). Only windows within 5 % of the window's length are reused.")
     filter: float = param(1e-2, ge=0, lt=1, doc="iqn-ils, iqn-imvj: QR filter; a secant column "
                           "whose part orthogonal to the newer columns is below this fraction of "
                           "its norm is dropped (near-dependent).")

@@ -37,6 +37,18 @@ from .fields import Grid, IceFields, WaveFields
 #: the ice fields as the implicit scheme's unknown, per cell: (name, components)
 #: no cells (the cover of a window without ice)
 _NO_CELLS = np.zeros(0, dtype=np.int64)
+#: past windows whose length is within this fraction of the window's are reused (the wave
+#: step grows by up to 5 % per step, ``Model.dt_growth``; a run's last window, cut short, is
+#: another map)
+REUSE_LENGTH_TOLERANCE = 0.05
+
+
+def _same_length(a, b) -> bool:
+    """Whether two window lengths (s; None: not known) are within
+    ``REUSE_LENGTH_TOLERANCE`` of each other (both unknown: the same)."""
+    if a is None or b is None:
+        return a is None and b is None
+    return abs(a - b) <= REUSE_LENGTH_TOLERANCE * max(abs(a), abs(b))
 ICE_LAYOUT = (("z_t", 1), ("z_b", 1), ("volume", 1), ("velocity", 3), ("acceleration", 3))
 #: the wave fields as the unknown (coupling.interface = "force"), per cell
 WAVE_LAYOUT = (("eta", 1), ("force", 3))
@@ -171,7 +183,7 @@ class ConstantRelaxation:
     def __init__(self, omega: float):
         self.omega = float(omega)
 
-    def start_window(self, cover=None):
+    def start_window(self, cover=None, window=None):
         pass
 
     def regrid(self, cells, new):
@@ -198,7 +210,7 @@ class AitkenRelaxation(ConstantRelaxation):
 
     name = "aitken"
 
-    def start_window(self, cover=None):
+    def start_window(self, cover=None, window=None):
         self.w = self.omega
         self.r_prev = None
 
@@ -227,14 +239,16 @@ class _QuasiNewton:
         self.eps = max(float(filter), 1e-12)
         self.used = 0  # columns used by the last update
 
-    def start_window(self, cover=None):
-        """A new window; ``cover``: its covered cells (sorted flat indices; None: none). A
-        cell whose cover differs from a past window's has another pass map there (a covered
-        cell's lid heaves against its ice, an open cell's ice floats on eta alone), so what
-        that window learnt does not hold on it."""
+    def start_window(self, cover=None, window=None):
+        """A new window; ``cover``: its covered cells (sorted flat indices; None: none);
+        ``window``: its length (s; None: not known). A cell whose cover differs from a past
+        window's has another pass map there (a covered cell's lid heaves against its ice, an
+        open cell's ice floats on eta alone), and so has a window of another length (a run's
+        last, cut short), so what that window learnt does not hold (``_same_length``)."""
         self.cols: list[tuple[np.ndarray, np.ndarray]] = []
         self.prev = None
         self.cover = _NO_CELLS if cover is None else np.asarray(cover, dtype=np.int64)
+        self.window = window
 
     def regrid(self, cells, new):
         self.cols = [(regrid(v, cells, new), regrid(w, cells, new)) for v, w in self.cols]
@@ -258,7 +272,8 @@ class IQNILS(_QuasiNewton):
     The window's fixed point x = H(x) (H: one coupled pass) is solved on the residual
     r(x) = H(x) - x. Pass k gives x~_k = H(x_k), r_k. The differences of successive passes,
     V = [r_k - r_{k-1}, ...] and W = [x~_k - x~_{k-1}, ...] (newest first, then the columns of
-    up to ``reuse`` past windows on the same cells and the same covered cells), approximate the inverse Jacobian: the
+    up to ``reuse`` past windows on the same cells and covered cells, of about the same length),
+    approximate the inverse Jacobian: the
     coefficients c = argmin |V c + r_k| (least squares in the scaled metric r / s, by QR) give
     x_{k+1} = x~_k + W c. A column is dropped when its part orthogonal to the newer columns is
     below ``filter`` times its norm (modified Gram-Schmidt, twice). Without columns (the first
@@ -271,29 +286,30 @@ class IQNILS(_QuasiNewton):
 
     def __init__(self, omega: float, reuse: int, filter: float):
         super().__init__(omega, reuse, filter)
-        # (cells, covered cells, [(dr, dxt), ...]) of past windows, newest first
-        self.past: list[tuple[np.ndarray, np.ndarray, list]] = []
+        # (cells, covered cells, length, [(dr, dxt), ...]) of past windows, newest first
+        self.past: list[tuple[np.ndarray, np.ndarray, float | None, list]] = []
 
     def get_state(self) -> dict:
         """The columns kept from past windows (what the next window reuses)."""
         return {"past": self.past, "used": self.used}
 
     def set_state(self, state: dict) -> None:
-        self.past = [(np.asarray(c), np.asarray(cov), [tuple(p) for p in cols])
-                     for c, cov, cols in state["past"]]
+        self.past = [(np.asarray(c), np.asarray(cov), None if w is None else float(w),
+                      [tuple(p) for p in cols]) for c, cov, w, cols in state["past"]]
         self.used = int(state["used"])
 
     def end_window(self, cells):
         if self.reuse > 0 and self.cols:
-            self.past.insert(0, (cells.copy(), self.cover.copy(), self.cols))
+            self.past.insert(0, (cells.copy(), self.cover.copy(), self.window, self.cols))
             del self.past[self.reuse:]
 
     def update(self, x, xt, cells, colscale):
         r = xt - x
         self._push(r, xt)
         cols = list(self.cols)
-        for pc, pcov, pcols in self.past:
-            if np.array_equal(pc, cells) and np.array_equal(pcov, self.cover):
+        for pc, pcov, plen, pcols in self.past:
+            if (np.array_equal(pc, cells) and np.array_equal(pcov, self.cover)
+                    and _same_length(plen, self.window)):
                 cols.extend(pcols)
         self.used = 0
         if not cols:
@@ -334,7 +350,8 @@ class IQNIMVJ(_QuasiNewton):
     window's columns on top of J_{m-1}. J_{m-1} is kept as its chunks (Z_j = W_j - J_{j-1}
     V_j, V_j^+) of the last ``reuse`` windows, each on its own cells: a changed set of cells
     keeps the common cells' rows, less those whose cover differs between that window and this
-    one (there J_0 holds until the window's own columns span them). Unlike IQN-ILS, what a past window learnt about a mode
+    one (there J_0 holds until the window's own columns span them); a window of another
+    length (``_same_length``) is left out. Unlike IQN-ILS, what a past window learnt about a mode
     stays in J when the window's own columns span other modes: a field of floes has a
     collective heave mode whose added mass is many times the floes' mass, and local ones.
     """
@@ -343,8 +360,9 @@ class IQNIMVJ(_QuasiNewton):
 
     def __init__(self, omega: float, reuse: int, filter: float):
         super().__init__(omega, reuse, filter)
-        # (cells, covered cells, Z, V^+) of past windows, newest first
-        self.chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        # (cells, covered cells, [length (s)] (empty: not known), Z, V^+) of past windows,
+        # newest first
+        self.chunks: list[tuple[np.ndarray, ...]] = []
 
     def get_state(self) -> dict:
         return {"chunks": self.chunks, "used": self.used}
@@ -353,12 +371,13 @@ class IQNIMVJ(_QuasiNewton):
         self.chunks = [tuple(np.asarray(a) for a in c) for c in state["chunks"]]
         self.used = int(state["used"])
 
-    def start_window(self, cover=None):
-        super().start_window(cover)
+    def start_window(self, cover=None, window=None):
+        super().start_window(cover, window)
         self.zcols: list[np.ndarray] = []  # W - J_{m-1} V per column of ``cols``
         # per chunk, its cells whose cover is that of this window (the rows it applies on)
-        self._agree = [np.isin(pc, pcov) == np.isin(pc, self.cover)
-                       for pc, pcov, _, _ in self.chunks]
+        self._agree = [(np.isin(pc, pcov) == np.isin(pc, self.cover))
+                       & _same_length(float(w[0]) if w.size else None, window)
+                       for pc, pcov, w, _, _ in self.chunks]
 
     def regrid(self, cells, new):
         super().regrid(cells, new)
@@ -367,7 +386,7 @@ class IQNIMVJ(_QuasiNewton):
     def _j_prev(self, r, cells):
         """J_{m-1} r for r (n, width) on ``cells`` (scaled)."""
         out = (1.0 - self.omega) * r
-        for (pc, _, Z, Vp), ok in zip(self.chunks, self._agree):
+        for (pc, _, _, Z, Vp), ok in zip(self.chunks, self._agree):
             rp = _rows_on(r, cells, pc)
             rp[~ok] = 0.0
             c = np.tensordot(Vp, rp, axes=([1, 2], [0, 1]))
@@ -411,7 +430,8 @@ class IQNIMVJ(_QuasiNewton):
             return
         Z, Q, R = t
         Vp = np.linalg.solve(R, Q.T).reshape((Z.shape[0],) + Z.shape[1:])
-        self.chunks.insert(0, (cells.copy(), self.cover.copy(), Z, Vp))
+        length = np.zeros(0) if self.window is None else np.array([float(self.window)])
+        self.chunks.insert(0, (cells.copy(), self.cover.copy(), length, Z, Vp))
         del self.chunks[self.reuse:]
 
 
@@ -458,7 +478,8 @@ def make_accelerator(c):
 
 
 def implicit_window(c, accel, scales: InterfaceScales, ice0: IceFields, wave_prev,
-                    wave_step, ice_step, restore, t0: float, cell_area: float | None = None):
+                    wave_step, ice_step, restore, t0: float, cell_area: float | None = None,
+                    window: float | None = None):
     """One implicit window: repeat the coupled pass until the interface residual
     (``InterfaceScales.residual``) is at most ``c.tolerance``.
 
@@ -473,7 +494,7 @@ def implicit_window(c, accel, scales: InterfaceScales, ice0: IceFields, wave_pre
     passes, residual); raises SimulationError when ``c.max_iterations`` passes do not reach
     the tolerance or the residual is not finite. ``cell_area`` (m^2): the grid's, for the
     window's covered cells (those of ice0, as the wave side takes them), which the accelerator
-    keys its reuse of past windows on (None: no cover).
+    keys its reuse of past windows on (None: no cover), with ``window`` (s) the window's length.
     """
     force = c.interface == "force"
     layout = WAVE_LAYOUT if force else ICE_LAYOUT
@@ -492,7 +513,7 @@ def implicit_window(c, accel, scales: InterfaceScales, ice0: IceFields, wave_pre
     cover = None
     if cell_area is not None and ice0 is not None and ice0.cells.size:
         cover = np.asarray(ice0.cells, dtype=np.int64)[ice0.covered(cell_area)]
-    accel.start_window(cover)
+    accel.start_window(cover, window)
     residual = np.inf
     for it in range(1, c.max_iterations + 1):
         if force:

@@ -238,7 +238,8 @@ class CouplingLoop:
             self.scene.coupling, self.accel, self.scales, self.ice_fields, self.wave_fields,
             lambda ice: self._wave_step(win, ice, win.t1),
             lambda w0, w1: self._ice_step(win, w0, w1), restore, to_seconds(win.t0),
-            None if self.grid is None else self.grid.cell_area)
+            None if self.grid is None else self.grid.cell_area,
+            to_seconds(win.ticks))
 
     # ---- end -------------------------------------------------------------------------------
 

@@ -36,15 +36,16 @@ def linear_problem(n, radius, seed):
     return A, b, np.linalg.solve(np.eye(n) - A, b)
 
 
-def passes_to_converge(accel, A, b, x0, tol=1e-9, maxit=200, cells=None, cover=None):
+def passes_to_converge(accel, A, b, x0, tol=1e-9, maxit=200, cells=None, cover=None,
+                       window=None):
     """Passes x~ = A x + b until |x~ - x| <= tol |x*| scale (1-column layout, unit scales;
     ``cells``: the unknowns' cell numbers, default 0..n-1; ``cover``: the window's covered
-    cells); returns (passes, last x~)."""
+    cells; ``window``: its length, s); returns (passes, last x~)."""
     n = b.size
     cells = np.arange(n) if cells is None else np.asarray(cells)
     x = x0.reshape(n, 1).copy()
     col = np.ones(1)
-    accel.start_window(cover)
+    accel.start_window(cover, window)
     for it in range(1, maxit + 1):
         xt = (A @ x[:, 0] + b).reshape(n, 1)
         if np.max(np.abs(xt - x)) <= tol:
@@ -166,6 +167,29 @@ def test_a_cover_switch_keeps_past_windows_off_the_switched_cells():
             np.testing.assert_allclose(switched[n - 1], relaxed[n - 1], rtol=1e-13)
             assert abs(same[n - 1, 0] - relaxed[n - 1, 0]) > 1e-3
             assert np.abs(switched[:n - 1] - relaxed[:n - 1]).max() > 1e-3
+
+
+def test_a_window_of_another_length_does_not_reuse_past_windows():
+    """Windows of 0.1 s, then a run's last window cut to 0.04 s: its pass map is another, so
+    IQN-ILS's first update is the plain relaxation (no column used) and IQN-IMVJ's is
+    x + omega r everywhere; a window 3 % longer than the past ones reuses them."""
+    n = 5
+    A, b, _ = linear_problem(n, 1.2, seed=11)
+    cells, col = np.arange(n), np.ones(1)
+    x = np.ones((n, 1))
+    xt = (A @ x[:, 0] + b + 1.0).reshape(n, 1)
+    relaxed = x + 0.5 * (xt - x)
+    for make in (lambda: IQNILS(0.5, reuse=4, filter=1e-10),
+                 lambda: IQNIMVJ(0.5, reuse=4, filter=1e-10)):
+        out = {}
+        for last in (0.04, 0.103):
+            a = make()
+            _, x1 = passes_to_converge(a, A, b, np.zeros(n), window=0.1)
+            passes_to_converge(a, A, b - 0.2, x1, window=0.1)
+            a.start_window(None, last)
+            out[last] = a.update(x, xt, cells, col)
+        np.testing.assert_allclose(out[0.04], relaxed, rtol=1e-13)
+        assert np.abs(out[0.103] - relaxed).max() > 1e-3, a.name
 
 
 def test_iqn_imvj_state_round_trips():
