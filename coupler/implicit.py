@@ -34,7 +34,6 @@ from .errors import SimulationError
 from .fields import Grid, IceFields, WaveFields
 
 
-#: the ice fields as the implicit scheme's unknown, per cell: (name, components)
 #: no cells (the cover of a window without ice)
 _NO_CELLS = np.zeros(0, dtype=np.int64)
 #: past windows whose length is within this fraction of the window's are reused (the wave
@@ -49,6 +48,9 @@ def _same_length(a, b) -> bool:
     if a is None or b is None:
         return a is None and b is None
     return abs(a - b) <= REUSE_LENGTH_TOLERANCE * max(abs(a), abs(b))
+
+
+#: the ice fields as the implicit scheme's unknown, per cell: (name, components)
 ICE_LAYOUT = (("z_t", 1), ("z_b", 1), ("volume", 1), ("velocity", 3), ("acceleration", 3))
 #: the wave fields as the unknown (coupling.interface = "force"), per cell
 WAVE_LAYOUT = (("eta", 1), ("force", 3))
@@ -243,8 +245,8 @@ class _QuasiNewton:
         """A new window; ``cover``: its covered cells (sorted flat indices; None: none);
         ``window``: its length (s; None: not known). A cell whose cover differs from a past
         window's has another pass map there (a covered cell's lid heaves against its ice, an
-        open cell's ice floats on eta alone), and so has a window of another length (a run's
-        last, cut short), so what that window learnt does not hold (``_same_length``)."""
+        open cell's ice floats on eta alone), and so does a window of another length (a run's
+        last, cut short, ``_same_length``): what the past window learnt does not hold there."""
         self.cols: list[tuple[np.ndarray, np.ndarray]] = []
         self.prev = None
         self.cover = _NO_CELLS if cover is None else np.asarray(cover, dtype=np.int64)
@@ -272,13 +274,13 @@ class IQNILS(_QuasiNewton):
     The window's fixed point x = H(x) (H: one coupled pass) is solved on the residual
     r(x) = H(x) - x. Pass k gives x~_k = H(x_k), r_k. The differences of successive passes,
     V = [r_k - r_{k-1}, ...] and W = [x~_k - x~_{k-1}, ...] (newest first, then the columns of
-    up to ``reuse`` past windows on the same cells and covered cells, of about the same length),
-    approximate the inverse Jacobian: the
-    coefficients c = argmin |V c + r_k| (least squares in the scaled metric r / s, by QR) give
-    x_{k+1} = x~_k + W c. A column is dropped when its part orthogonal to the newer columns is
-    below ``filter`` times its norm (modified Gram-Schmidt, twice). Without columns (the first
-    pass of a run, or of a window whose cells or cover changed, or reuse = 0) the update is the constant
-    relaxation x + omega r. On a linear map H(x) = A x + b with n unknowns, x_{n+1} is the fixed
+    up to ``reuse`` past windows on the same cells and covered cells, of about the same
+    length), approximate the inverse Jacobian: the coefficients c = argmin |V c + r_k| (least
+    squares in the scaled metric r / s, by QR) give x_{k+1} = x~_k + W c. A column is dropped
+    when its part orthogonal to the newer columns is below ``filter`` times its norm (modified
+    Gram-Schmidt, twice). Without columns (the first pass of a run, or of a window whose
+    cells, cover or length changed, or reuse = 0) the update is the constant relaxation
+    x + omega r. On a linear map H(x) = A x + b with n unknowns, x_{n+1} is the fixed
     point (the columns span the space after n + 1 passes).
     """
 

@@ -305,7 +305,8 @@ class LammpsIce(IceBackend):
         """Stop (SimulationError) on lost atoms, a non-finite state, the sea bed, a speed above
         ``max_speed`` or a bond avalanche; returns the message of a kinetic-energy growth
         above ``ke_jump`` (None: none), which a pass of an implicit window holds until it is
-        kept (``IceBackend.kept``): the first pass after a cover switch lands far from the fixed point."""
+        kept (``IceBackend.kept``): the first pass after a cover switch lands far from the
+        fixed point."""
         m = self.model
         jump = None
         where = f"lammps ice at t = {t1:.6g} s"
