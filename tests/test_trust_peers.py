@@ -75,11 +75,18 @@ def test_impostor_first_cannot_take_the_role_nor_lock_out_the_real_one(hub, link
     bad = Credentials("wave", "0" * 32, creds.server_public, creds.public, creds.secret)
     impostor = links(hub.endpoint, "wave", heartbeat=None, credentials=bad)
     hello(impostor, "wave", bad.token)
+    # the hub has taken the impostor's hello before the real one connects (two peers'
+    # connections, each with its own handshake, deliver in no fixed order): dropped, no role
+    deadline = time.monotonic() + 5.0
+    while hub.dropped == 0 and time.monotonic() < deadline:
+        with pytest.raises(TimeoutError):
+            hub.recv(0.1)
+    assert hub.dropped == 1 and len(hub.logged) == 1 and "role token" in hub.logged[0]
     real = links(hub.endpoint, "wave", heartbeat=0.05, hang_timeout=60.0, credentials=creds)
     hello(real, "wave", creds.token)
     peer, msg = recv_role(hub)
     assert (peer, msg.kind) == ("wave", "hello")
-    assert hub.dropped == 1 and len(hub.logged) == 1 and "role token" in hub.logged[0]
+    assert hub.dropped == 1
     hub.send("wave", "init", 0, {"scene_text": "secret"})
     assert real.recv(3.0).body["scene_text"] == "secret"  # the real one got it
     with pytest.raises(TimeoutError):
