@@ -132,6 +132,20 @@ def test_iqn_imvj_keeps_the_jacobian_when_the_cells_change():
     assert its["iqn-ils"][1] >= n + 1, its
 
 
+def first_update_probe(A, b):
+    """A pass at x = 1 of the map A x + b + 1 for a window's first update: (cells, the unit
+    column scale, x, x~, the constant relaxation x + 0.5 (x~ - x))."""
+    n = b.size
+    x = np.ones((n, 1))
+    xt = (A @ x[:, 0] + b + 1.0).reshape(n, 1)
+    return np.arange(n), np.ones(1), x, xt, x + 0.5 * (xt - x)
+
+
+#: the quasi-Newton accelerators as the cover and length tests build them
+QUASI_NEWTON = (lambda: IQNILS(0.5, reuse=4, filter=1e-10),
+                lambda: IQNIMVJ(0.5, reuse=4, filter=1e-10))
+
+
 def test_a_cover_switch_keeps_past_windows_off_the_switched_cells():
     """Two windows on cells 0..5 of one linear map; in the third, cell 5 is covered (a cell
     whose lid now heaves against its ice has another pass map). IQN-ILS reuses past columns
@@ -142,12 +156,8 @@ def test_a_cover_switch_keeps_past_windows_off_the_switched_cells():
     n = 6
     A, b, _ = linear_problem(n, 1.5, seed=3)
     open_, covered = np.arange(n - 1), np.arange(n)
-    cells, col = np.arange(n), np.ones(1)
-    x = np.ones((n, 1))
-    xt = (A @ x[:, 0] + b + 1.0).reshape(n, 1)
-    relaxed = x + 0.5 * (xt - x)
-    for make in (lambda: IQNILS(0.5, reuse=4, filter=1e-10),
-                 lambda: IQNIMVJ(0.5, reuse=4, filter=1e-10)):
+    cells, col, x, xt, relaxed = first_update_probe(A, b)
+    for make in QUASI_NEWTON:
         first = {}
         for cover in (open_, covered):
             a = make()
@@ -175,12 +185,8 @@ def test_a_window_of_another_length_does_not_reuse_past_windows():
     x + omega r everywhere; a window 3 % longer than the past ones reuses them."""
     n = 5
     A, b, _ = linear_problem(n, 1.2, seed=11)
-    cells, col = np.arange(n), np.ones(1)
-    x = np.ones((n, 1))
-    xt = (A @ x[:, 0] + b + 1.0).reshape(n, 1)
-    relaxed = x + 0.5 * (xt - x)
-    for make in (lambda: IQNILS(0.5, reuse=4, filter=1e-10),
-                 lambda: IQNIMVJ(0.5, reuse=4, filter=1e-10)):
+    cells, col, x, xt, relaxed = first_update_probe(A, b)
+    for make in QUASI_NEWTON:
         out = {}
         for last in (0.04, 0.103):
             a = make()
