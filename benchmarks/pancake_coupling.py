@@ -75,11 +75,13 @@ def jacobian_at(t_from: float):
     window = loop.implicit_window
     done = []
 
-    def instrumented(c, accel, scales, ice0, wave_prev, wave_step, ice_step, restore, t0):
+    def instrumented(c, accel, scales, ice0, wave_prev, wave_step, ice_step, restore, t0,
+                     *rest):
         if t0 >= t_from and not done and c.interface == "ice":
             done.append(t0)
             pass_jacobian(implicit, scales, ice0, wave_prev, wave_step, ice_step, restore, t0)
-        return window(c, accel, scales, ice0, wave_prev, wave_step, ice_step, restore, t0)
+        return window(c, accel, scales, ice0, wave_prev, wave_step, ice_step, restore, t0,
+                      *rest)
 
     loop.implicit_window = instrumented
 
