@@ -13,6 +13,9 @@ light params module (no numba or LAMMPS import), listed in ``BACKENDS``. A param
 ``heave_period(self, scene)`` (the shortest heave period of the floes, s: the time scale of the
 window cap ``window_cap`` and of the implicit residual's floors). This module names no solver:
 backends are import paths, loaded when a scene selects them.
+
+Kept in one module (about 700 lines): it is the core sections' declarations, one block per
+section, and the one loader that checks them; splitting it would scatter the schema.
 """
 from __future__ import annotations
 
@@ -38,7 +41,7 @@ BACKENDS: dict[str, dict[str, tuple[str, str]]] = {
                            "wave_solver.nonhydrostatic.backend:NonhydrostaticWaves"),
     },
     "ice": {
-        "rigid": ("ice_solver.rigid:RigidParams", "ice_solver.rigid:RigidIce"),
+        "rigid": ("ice_solver.rigid_params:RigidParams", "ice_solver.rigid:RigidIce"),
         "lammps": ("ice_solver.lammps.params:LammpsParams", "ice_solver.lammps.backend:LammpsIce"),
     },
 }

@@ -24,6 +24,9 @@ Vierendeels 2009, Computers & Structures 87:793; reuse and filtering after Haelt
 windows kept (multi-vector update); ``AitkenRelaxation``, Aitken's dynamic under-relaxation
 (Kuettler & Wall 2008, eq. 44); ``ConstantRelaxation``, x + omega r. See docs/architecture.md,
 "Implicit coupling".
+
+Kept in one module (about 550 lines): the accelerators, the scales and the window driver work
+on one interface matrix and its cell sets.
 """
 from __future__ import annotations
 

@@ -22,6 +22,10 @@ histogram of piece sizes in elements over the bins of the ``floes/bin_edges`` st
 and for a stress test ``<kind>`` (t, stress Pa, strain). ``finish()`` adds the datasets
 ``timing/{t,run,exchange,binning,checks,substeps}``: wall seconds of each window's LAMMPS run,
 exchange (wave fields -> per-atom inputs -> scatter; gather of x, v), binning, and checks.
+
+Kept in one module (about 620 lines): one object, the backend over one LAMMPS instance, whose
+element arrays its exchange, checks, series and state share; the LAMMPS script is
+``model.BondedModel``, the scene keys ``params``.
 """
 from __future__ import annotations
 

@@ -24,6 +24,9 @@ The interface ``Model`` calls (``model.FreeSurface`` is the same interface for o
 
 The model hands the lid what it needs as a ``LidContext`` (grid, boundary codes, bed depth,
 constants, its ghost-filling and failure callbacks); this module never imports ``model``.
+
+Kept in one module (about 680 lines): one object, the lid, whose state (mask, head, faces,
+guess history) every part of the interface above reads and writes.
 """
 from __future__ import annotations
 
