@@ -32,12 +32,12 @@ import time
 
 import numpy as np
 
-from .clock import to_seconds
+from .clock import Window, to_seconds
 from .config import coupling_scheme
 from .fields import Grid, IceFields, WaveFields
 from .implicit import InterfaceScales, implicit_window, make_accelerator
 from .runner import unpack_prefixed, unpack_series
-from .schedule import Window, dem_step, window_rule
+from .schedule import dem_step, window_rule
 
 #: wall time (s) of component compute a batched window aims at
 BATCH_WALL = 1.0

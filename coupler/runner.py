@@ -33,7 +33,7 @@ from .config import BACKENDS, load_object, scene_from_text
 from .errors import ConfigError, WaveiceError
 from .fields import Grid, IceFields, WaveFields
 from .protocol import PROTOCOL_VERSION
-from .schedule import Schedule, WindowRule
+from .clock import Schedule, WindowRule
 from .state import pack as pack_state
 from .state import unpack as unpack_state
 

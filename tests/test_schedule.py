@@ -5,7 +5,8 @@ import pytest
 
 from coupler.clock import substeps, to_seconds, to_ticks
 from coupler.errors import SimulationError
-from coupler.schedule import WindowRule, plan
+from coupler.clock import WindowRule
+from coupler.schedule import plan
 
 
 def test_exact_sequence_of_windows_and_substeps():
