@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -131,6 +132,113 @@ def run(mode, cells_per_wavelength=40, layers=5, analyse=4.0, periods=16.0, samp
             "theory": ref["eta_ratio"], "wall": wall}
 
 
+class _FVGrid(NamedTuple):
+    """x-z cells of ``grid_potential``: nx by nz cells dx, dz (m), the body over the first nbx
+    columns and the top nbz layers; fluid mask and the fluid cells' unknown numbers."""
+    nbx: int
+    nbz: int
+    nx: int
+    nz: int
+    dx: float
+    dz: float
+    xc: np.ndarray
+    fluid: np.ndarray
+    idx: np.ndarray
+
+
+def _fv_grid(h, b, d, dx, dz, margin) -> _FVGrid:
+    """The cells of depth h (m) from the axis to b + margin (m), the body (half-width b, draft
+    d, m) rounded to whole cells."""
+    nbx, nbz = int(round(b / dx)), int(round(d / dz))
+    nx, nz = nbx + int(round(margin / dx)), int(round(h / dz))
+    xc = (np.arange(nx) + 0.5) * dx
+    fluid = np.ones((nx, nz), bool)
+    fluid[:nbx, nz - nbz:] = False
+    idx = -np.ones((nx, nz), int)
+    idx[fluid] = np.arange(int(fluid.sum()))
+    return _FVGrid(nbx, nbz, nx, nz, dx, dz, xc, fluid, idx)
+
+
+def _two_point_faces(gr: _FVGrid, diag, rows, cols, vals) -> None:
+    """Append the plain two-point fluxes of every face between two fluid cells."""
+    fluid, idx = gr.fluid, gr.idx
+    for axis, w in ((0, gr.dz / gr.dx), (1, gr.dx / gr.dz)):  # face conductances
+        lo = (slice(None, -1), slice(None)) if axis == 0 else (slice(None), slice(None, -1))
+        hi = (slice(1, None), slice(None)) if axis == 0 else (slice(None), slice(1, None))
+        both = fluid[lo] & fluid[hi]
+        a_, b_ = idx[lo][both], idx[hi][both]
+        rows += [a_, b_]
+        cols += [b_, a_]
+        vals += [np.full(a_.size, w), np.full(a_.size, w)]
+        diag[lo] -= w * both
+        diag[hi] -= w * both
+
+
+def _corner_faces(gr: _FVGrid, mode, diag, rhs, rows, cols, vals) -> None:
+    """Add the corner factors of ``nonhydrostatic.corner`` to the two faces that end at the
+    body's corner, with the regular corner flow's part moved to the right-hand side."""
+    nbx, nbz, nz, dx, dz, idx = gr.nbx, gr.nbz, gr.nz, gr.dx, gr.dz, gr.idx
+    # (X, Z) about the corner: the body at X < 0, Z > 0
+    kc = nz - nbz  # the body's first layer: the fluid cells U (under the body, nbx - 1),
+    # C (nbx, diagonal to the corner) and S (nbx, beside the body), both in layer kc - 1
+    # but S
+    fx = cn.factor((0.0, -dz), (0.0, 0.0), (cn.phi(dx / 2, -dz / 2)
+                                             - cn.phi(-dx / 2, -dz / 2)) * dz / dx)
+    fz = cn.factor((dx, 0.0), (0.0, 0.0), (cn.phi(dx / 2, dz / 2)
+                                            - cn.phi(dx / 2, -dz / 2)) * dx / dz)
+    for (i0, m0), (i1, m1), w in (((nbx - 1, kc - 1), (nbx, kc - 1), (fx - 1.0) * dz / dx),
+                                  ((nbx, kc - 1), (nbx, kc), (fz - 1.0) * dx / dz)):
+        a_, b_ = idx[i0, m0], idx[i1, m1]
+        rows += [np.array([a_, b_])]
+        cols += [np.array([b_, a_])]
+        vals += [np.array([w, w])]
+        diag[i0, m0] -= w
+        diag[i1, m1] -= w
+    # the regular flow's differences across the two faces: U_s dx under the corner,
+    # W_c dz beside it (per unit motion amplitude; tilt: w = x on the bottom)
+    u_s = 1.0 if mode == "sway" else 0.0
+    w_c = {"heave": 1.0, "tilt": nbx * dx}.get(mode, 0.0)
+    for (i0, m0), (i1, m1), c in (((nbx - 1, kc - 1), (nbx, kc - 1), (fx - 1.0) * dz * u_s),
+                                  ((nbx, kc - 1), (nbx, kc), (fz - 1.0) * dx * w_c)):
+        rhs[i0, m0] += c
+        rhs[i1, m1] -= c
+
+
+def _boundaries(gr: _FVGrid, mode, K, k0, diag, rhs) -> None:
+    """Free surface (K = omega^2 / g, 1/m), outgoing wave (k0, 1/m), the axis for the odd
+    modes and the body's normal velocity per unit motion amplitude."""
+    nbx, nbz, nx, nz, dx, dz = gr.nbx, gr.nbz, gr.nx, gr.nz, gr.dx, gr.dz
+    diag[:, -1] += K * dx / (1.0 - K * dz / 2.0)  # free surface (body cells are not fluid)
+    diag[-1, :] += 1j * k0 * dz / (1.0 - 1j * k0 * dx / 2.0)  # outgoing wave
+    if mode != "heave":
+        diag[0, :] -= 2.0 * dz / dx  # odd: phi = 0 on the axis
+    under = np.zeros((nx, nz), bool)
+    under[:nbx, nz - nbz - 1] = True
+    if mode == "heave":
+        rhs[under] -= dx
+    elif mode == "tilt":
+        rhs[under] -= dx * gr.xc[:nbx]
+    else:
+        rhs[nbx, nz - nbz:] += dz  # the side pushes +x into the fluid
+
+
+def _sparse_solve(gr: _FVGrid, diag, rhs, rows, cols, vals):
+    """Assemble the fluid cells' sparse system and return phi on all cells (0 in the body)."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spl
+
+    fluid, idx = gr.fluid, gr.idx
+    rows.append(idx[fluid])
+    cols.append(idx[fluid])
+    vals.append(diag[fluid])
+    n = int(fluid.sum())
+    M = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(n, n))
+    phi = np.zeros((gr.nx, gr.nz), complex)
+    phi[fluid] = spl.spsolve(M, rhs[fluid])
+    return phi
+
+
 def grid_potential(omega, h, b, d, dx, dz, mode, margin=4.0, rho=1025.0, g=9.81,
                    corner=True):
     """The linear radiation problem of ``analytic.radiation2d`` (``mode`` heave, sway or tilt,
@@ -148,75 +256,18 @@ def grid_potential(omega, h, b, d, dx, dz, mode, margin=4.0, rho=1025.0, g=9.81,
     phi_r = U_s X + W_c Z (the body's side and bottom velocities at the corner, whose
     two-point flux is exact already): exact on phi_r plus the singular flow; False: plain
     two-point fluxes."""
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spl
-
     K = omega * omega / g
     k0 = forcing.wavenumber(omega, h, g)
-    nbx, nbz = int(round(b / dx)), int(round(d / dz))
-    nx, nz = nbx + int(round(margin / dx)), int(round(h / dz))
-    xc = (np.arange(nx) + 0.5) * dx
-    fluid = np.ones((nx, nz), bool)
-    fluid[:nbx, nz - nbz:] = False
-    idx = -np.ones((nx, nz), int)
-    idx[fluid] = np.arange(int(fluid.sum()))
-    diag = np.zeros((nx, nz), complex)
-    rhs = np.zeros((nx, nz), complex)
+    gr = _fv_grid(h, b, d, dx, dz, margin)
+    nbx, nbz, nz = gr.nbx, gr.nbz, gr.nz
+    diag = np.zeros((gr.nx, nz), complex)
+    rhs = np.zeros((gr.nx, nz), complex)
     rows, cols, vals = [], [], []
-    for axis, w in ((0, dz / dx), (1, dx / dz)):  # face conductances
-        lo = (slice(None, -1), slice(None)) if axis == 0 else (slice(None), slice(None, -1))
-        hi = (slice(1, None), slice(None)) if axis == 0 else (slice(None), slice(1, None))
-        both = fluid[lo] & fluid[hi]
-        a_, b_ = idx[lo][both], idx[hi][both]
-        rows += [a_, b_]
-        cols += [b_, a_]
-        vals += [np.full(a_.size, w), np.full(a_.size, w)]
-        diag[lo] -= w * both
-        diag[hi] -= w * both
-    if corner:  # (X, Z) about the corner: the body at X < 0, Z > 0
-        kc = nz - nbz  # the body's first layer: the fluid cells U (under the body, nbx - 1),
-        # C (nbx, diagonal to the corner) and S (nbx, beside the body), both in layer kc - 1
-        # but S
-        fx = cn.factor((0.0, -dz), (0.0, 0.0), (cn.phi(dx / 2, -dz / 2)
-                                                 - cn.phi(-dx / 2, -dz / 2)) * dz / dx)
-        fz = cn.factor((dx, 0.0), (0.0, 0.0), (cn.phi(dx / 2, dz / 2)
-                                                - cn.phi(dx / 2, -dz / 2)) * dx / dz)
-        for (i0, m0), (i1, m1), w in (((nbx - 1, kc - 1), (nbx, kc - 1), (fx - 1.0) * dz / dx),
-                                      ((nbx, kc - 1), (nbx, kc), (fz - 1.0) * dx / dz)):
-            a_, b_ = idx[i0, m0], idx[i1, m1]
-            rows += [np.array([a_, b_])]
-            cols += [np.array([b_, a_])]
-            vals += [np.array([w, w])]
-            diag[i0, m0] -= w
-            diag[i1, m1] -= w
-        # the regular flow's differences across the two faces: U_s dx under the corner,
-        # W_c dz beside it (per unit motion amplitude; tilt: w = x on the bottom)
-        u_s = 1.0 if mode == "sway" else 0.0
-        w_c = {"heave": 1.0, "tilt": nbx * dx}.get(mode, 0.0)
-        for (i0, m0), (i1, m1), c in (((nbx - 1, kc - 1), (nbx, kc - 1), (fx - 1.0) * dz * u_s),
-                                      ((nbx, kc - 1), (nbx, kc), (fz - 1.0) * dx * w_c)):
-            rhs[i0, m0] += c
-            rhs[i1, m1] -= c
-    diag[:, -1] += K * dx / (1.0 - K * dz / 2.0)  # free surface (body cells are not fluid)
-    diag[-1, :] += 1j * k0 * dz / (1.0 - 1j * k0 * dx / 2.0)  # outgoing wave
-    if mode != "heave":
-        diag[0, :] -= 2.0 * dz / dx  # odd: phi = 0 on the axis
-    under = np.zeros((nx, nz), bool)
-    under[:nbx, nz - nbz - 1] = True
-    if mode == "heave":
-        rhs[under] -= dx
-    elif mode == "tilt":
-        rhs[under] -= dx * xc[:nbx]
-    else:
-        rhs[nbx, nz - nbz:] += dz  # the side pushes +x into the fluid
-    rows.append(idx[fluid])
-    cols.append(idx[fluid])
-    vals.append(diag[fluid])
-    n = int(fluid.sum())
-    M = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(n, n))
-    phi = np.zeros((nx, nz), complex)
-    phi[fluid] = spl.spsolve(M, rhs[fluid])
+    _two_point_faces(gr, diag, rows, cols, vals)
+    if corner:
+        _corner_faces(gr, mode, diag, rhs, rows, cols, vals)
+    _boundaries(gr, mode, K, k0, diag, rhs)
+    phi = _sparse_solve(gr, diag, rhs, rows, cols, vals)
     surf = abs(phi[-1, -1]) / (1.0 - K * dz / 2.0)
     ratio = omega * omega * surf / g
     if mode == "heave":

@@ -37,6 +37,7 @@ plate (no surge, pitch inertia m L^2 / 12), which `elastic_plate` approaches as 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -69,6 +70,152 @@ class RigidFloe:
                 f"rho_i={self.rho_i}, draft={self._draft})")
 
 
+class _Gap(NamedTuple):
+    """The water under the floe (depth c, m): its Mg Neumann modes G_m and their integrals."""
+    c: float
+    Mg: int
+    lam: np.ndarray       # m pi / c (1/m)
+    eg: np.ndarray        # e^{-lam L}
+    gnorm: np.ndarray     # normalisation of G_m (m^-1/2)
+    Gc: np.ndarray        # G_m(c), on the floe's bottom
+    ones_g: np.ndarray    # int_0^c G_m ds
+    s2_g: np.ndarray      # int_0^c G_m s^2 ds
+    Cg: np.ndarray        # (Mg, M) int_0^c G_m Z_n ds
+    gap_mom: np.ndarray   # (3, M) int_0^c s^p Z_n ds
+    wall_mom: np.ndarray  # (3, M) int_c^h s^p Z_n ds (zeros for the thin floe)
+
+
+class _Layout(NamedTuple):
+    """Column offsets of the unknowns A (M), B (M), P (Mg), Q (Mg), U (nd) and the heave and
+    pitch positions among the motions."""
+    iA: int
+    iB: int
+    iP: int
+    iQ: int
+    iU: int
+    j3: int
+    j5: int
+
+
+def _gap_basis(k0, kn, kw, h: float, c: float, L: float, M: int, wall: bool) -> _Gap:
+    """Gap modes and overlaps for the water of depth c (m) under a floe of length L (m)."""
+    Mg = max(2, int(round(M * c / h)))
+    Cg = gap_overlaps(k0, kn, h, c, Mg)
+    lam = np.arange(Mg) * np.pi / c
+    eg = np.exp(-lam * L)
+    gnorm = np.where(np.arange(Mg) == 0, 1.0 / math.sqrt(c), math.sqrt(2.0 / c))
+    Gc = gnorm * (-1.0) ** np.arange(Mg)
+    ones_g = np.zeros(Mg)
+    ones_g[0] = math.sqrt(c)
+    s2_g = np.empty(Mg)
+    s2_g[0] = c ** 2.5 / 3.0
+    s2_g[1:] = gnorm[1:] * 2.0 * c * (-1.0) ** np.arange(1, Mg) / lam[1:] ** 2
+    gap_mom = mode_moments(kw, h, 0.0, c)
+    wall_mom = mode_moments(kw, h, c, h) if wall else np.zeros((3, M))
+    return _Gap(c, Mg, lam, eg, gnorm, Gc, ones_g, s2_g, Cg, gap_mom, wall_mom)
+
+
+def _body_matrices(floe: RigidFloe, d: float, zG: float, nd: int, j3: int, j5: int,
+                   wall: bool, rho_w: float, g: float):
+    """Mass (kg/m, kg m) and hydrostatic stiffness (N/m^2, N) matrices of the nd motions."""
+    L, t = floe.length, floe.thickness
+    mass = floe.rho_i * t * L
+    inertia = mass * (L * L + (t * t if wall else 0.0)) / 12.0
+    Mm = np.diag([mass] * (nd - 1) + [inertia])
+    Cm = np.zeros((nd, nd))
+    Cm[j3, j3] = rho_w * g * L
+    Cm[j5, j5] = rho_w * g * (L ** 3 / 12.0 + L * d * (-0.5 * d - zG))
+    return Mm, Cm
+
+
+def _face_rows(K, rhs, r: int, sign: float, iw: int, inc_cols, gap: _Gap, lay: _Layout,
+               ikw, b: float, h: float, zG: float, wall: bool) -> int:
+    """Fill the matching rows of one face (sign -1 left, +1 right; x' = sign b) from row r:
+    phi continuity on the gap (on G_m), then phi_x continuity on the full depth (on Z_n).
+    Returns the next free row."""
+    # gap traces (sign = -1 left, +1 right; x' = sign b):
+    #   value on G_m:  m=0: P0 + sign Q0;  m>=1: left P + Q e, right P e + Q
+    #   x-derivative on G_m: m=0: Q0 / b;  m>=1: left lam (-P + Q e), right lam (-P e + Q)
+    #   particular value on G_m: U3 (s2_g - b^2 ones_g) / 2c + U5 sign b (b^2 ones_g - 3 s2_g)/6c
+    #   particular x-derivative on Z_n: U3 (-sign b / c) mom0 + U5 (b^2 mom0 - mom2) / 2c
+    Mg, M, c, eg, lam, Cg = gap.Mg, ikw.size, gap.c, gap.eg, gap.lam, gap.Cg
+    iP, iQ, iU, j3, j5 = lay.iP, lay.iQ, lay.iU, lay.j3, lay.j5
+    # phi continuity on the gap, projected on G_m: sum_n (out_n + inc_n) C[m, n] = gap
+    K[r:r + Mg, iw:iw + M] = Cg
+    rhs[r:r + Mg, inc_cols] = -Cg
+    vp = np.ones(Mg)
+    vq = np.where(np.arange(Mg) == 0, sign, 1.0)
+    if sign < 0:
+        vq[1:] = eg[1:]
+    else:
+        vp[1:] = eg[1:]
+    K[r:r + Mg, iP:iP + Mg] = -np.diag(vp)
+    K[r:r + Mg, iQ:iQ + Mg] = -np.diag(vq)
+    K[r:r + Mg, iU + j3] = -(gap.s2_g - b * b * gap.ones_g) / (2.0 * c)
+    K[r:r + Mg, iU + j5] = -sign * b * (b * b * gap.ones_g - 3.0 * gap.s2_g) / (6.0 * c)
+    r += Mg
+    # phi_x continuity on the full depth, projected on Z_n
+    # water: left ik (inc - out), right ik (out - inc)
+    K[r:r + M, iw:iw + M] = np.diag(ikw) * (1.0 if sign > 0 else -1.0)
+    rhs[r:r + M, inc_cols] = np.diag(ikw) * (1.0 if sign > 0 else -1.0)
+    dp = np.zeros(Mg)
+    dq = np.zeros(Mg)
+    dq[0] = 1.0 / b
+    if sign < 0:
+        dp[1:], dq[1:] = -lam[1:], lam[1:] * eg[1:]
+    else:
+        dp[1:], dq[1:] = -lam[1:] * eg[1:], lam[1:]
+    K[r:r + M, iP:iP + Mg] = -(Cg * dp[:, None]).T
+    K[r:r + M, iQ:iQ + Mg] = -(Cg * dq[:, None]).T
+    K[r:r + M, iU + j3] = -(-sign * b / c) * gap.gap_mom[0]
+    K[r:r + M, iU + j5] = -(b * b * gap.gap_mom[0] - gap.gap_mom[2]) / (2.0 * c)
+    if wall:
+        K[r:r + M, iU + 0] -= gap.wall_mom[0]
+        K[r:r + M, iU + j5] -= gap.wall_mom[1] - (h + zG) * gap.wall_mom[0]
+    return r + M
+
+
+def _motion_rows(K, rhs, r: int, omega: float, Kd, gap: _Gap, lay: _Layout, M: int,
+                 L: float, b: float, h: float, zG: float, wall: bool) -> None:
+    """Fill the equations of motion from row r: (K_jk / rho_w) (i / omega) U_k
+    + i omega int phi n_j dS = 0, Kd = (-omega^2 M + C) / rho_w (kg/m^3 per unit width)."""
+    Mg, c, eg, lam, Gc = gap.Mg, gap.c, gap.eg, gap.lam, gap.Gc
+    iA, iB, iP, iQ, iU, j3, j5 = lay
+    nd = Kd.shape[0]
+    K[r:r + nd, iU:iU + nd] = Kd * (1j / omega)
+    io = 1j * omega
+    # bottom s = c: n3 = -1, n5 = x'; phi_g(x, c)
+    mexp = np.zeros(Mg)
+    mexp[0] = L
+    mexp[1:] = (1.0 - eg[1:]) / lam[1:]                  # int e^{-lam x}, int e^{lam (x-L)}
+    I1 = np.zeros(Mg)
+    l1 = lam[1:]
+    I1[1:] = (1.0 - eg[1:]) / l1 ** 2 - L * eg[1:] / l1 - b * (1.0 - eg[1:]) / l1
+    row3, row5 = r + j3, r + j5
+    K[row3, iP:iP + Mg] += -io * Gc * mexp
+    K[row3, iQ + 1:iQ + Mg] += -io * Gc[1:] * mexp[1:]
+    K[row3, iU + j3] += -io * (b * c - b ** 3 / (3.0 * c))
+    K[row5, iP + 1:iP + Mg] += io * Gc[1:] * I1[1:]
+    K[row5, iQ + 1:iQ + Mg] += -io * Gc[1:] * I1[1:]
+    K[row5, iQ] += io * Gc[0] * 2.0 * b * b / 3.0
+    K[row5, iU + j5] += io * (2.0 * b ** 5 / 5.0 - 2.0 * b ** 3 * c * c) / (6.0 * c)
+    if wall:
+        # walls: left n1 = -1, n5 = -(s - h - zG), phi = sum (A + I) Z; right with + signs
+        wall_mom = gap.wall_mom
+        w5 = wall_mom[1] - (h + zG) * wall_mom[0]
+        for sign, iw, inc_cols in ((-1.0, iA, slice(0, M)), (1.0, iB, slice(M, 2 * M))):
+            K[r + 0, iw:iw + M] += io * sign * wall_mom[0]
+            rhs[r + 0, inc_cols] -= io * sign * wall_mom[0]
+            K[row5, iw:iw + M] += io * sign * w5
+            rhs[row5, inc_cols] -= io * sign * w5
+
+
+def _scaled_solve(K, rhs):
+    """Solve K x = rhs with every row scaled by its largest coefficient."""
+    scale = 1.0 / np.maximum(np.max(np.abs(K), axis=1), 1e-300)
+    return np.linalg.solve(K * scale[:, None], rhs * scale[:, None])
+
+
 def scattering_matrix(omega: float, h: float, floe: RigidFloe, n_modes: int = DEFAULT_MODES,
                       rho_w: float = 1025.0, g: float = 9.81, motions: bool = False):
     """Generalised scattering matrix S (2M x 2M, M = n_modes) of a freely floating rigid floe.
@@ -90,114 +237,32 @@ def scattering_matrix(omega: float, h: float, floe: RigidFloe, n_modes: int = DE
     M = int(n_modes)
     L, t = floe.length, floe.thickness
     b = 0.5 * L
-    c = h - d
     k0, kn = depth_modes(omega, h, M, g)
     kw = np.concatenate([[k0], 1j * kn]).astype(np.complex128)
-    Mg = max(2, int(round(M * c / h)))
-    Cg = gap_overlaps(k0, kn, h, c, Mg)                   # (Mg, M) int_0^c G_m Z_n
-    lam = np.arange(Mg) * np.pi / c
-    eg = np.exp(-lam * L)
-    gnorm = np.where(np.arange(Mg) == 0, 1.0 / math.sqrt(c), math.sqrt(2.0 / c))
-    Gc = gnorm * (-1.0) ** np.arange(Mg)                  # G_m(c)
-    ones_g = np.zeros(Mg)
-    ones_g[0] = math.sqrt(c)                              # int_0^c G_m ds
-    s2_g = np.empty(Mg)                                   # int_0^c G_m s^2 ds
-    s2_g[0] = c ** 2.5 / 3.0
-    s2_g[1:] = gnorm[1:] * 2.0 * c * (-1.0) ** np.arange(1, Mg) / lam[1:] ** 2
-    gap_mom = mode_moments(kw, h, 0.0, c)                 # int_0^c s^p Z_n
     wall = d > 0
-    wall_mom = mode_moments(kw, h, c, h) if wall else np.zeros((3, M))
+    gap = _gap_basis(k0, kn, kw, h, h - d, L, M, wall)
     zG = 0.5 * t - d if wall else 0.0
     # motions: names and generalised wall velocity V_x(s) = U1 + (s - h - zG) U5
     dofs = ["surge", "heave", "pitch"] if wall else ["heave", "pitch"]
     nd = len(dofs)
-    j3, j5 = dofs.index("heave"), dofs.index("pitch")
-    mass = floe.rho_i * t * L
-    inertia = mass * (L * L + (t * t if wall else 0.0)) / 12.0
-    Mm = np.diag([mass] * (nd - 1) + [inertia])
-    Cm = np.zeros((nd, nd))
-    Cm[j3, j3] = rho_w * g * L
-    Cm[j5, j5] = rho_w * g * (L ** 3 / 12.0 + L * d * (-0.5 * d - zG))
-    # unknowns: A (M), B (M), P (Mg), Q (Mg), U (nd)
-    iA, iB, iP, iQ, iU = 0, M, 2 * M, 2 * M + Mg, 2 * M + 2 * Mg
-    n = iU + nd
+    Mg = gap.Mg
+    lay = _Layout(0, M, 2 * M, 2 * M + Mg, 2 * M + 2 * Mg, dofs.index("heave"),
+                  dofs.index("pitch"))
+    Mm, Cm = _body_matrices(floe, d, zG, nd, lay.j3, lay.j5, wall, rho_w, g)
+    n = lay.iU + nd
     K = np.zeros((n, n), dtype=np.complex128)
     rhs = np.zeros((n, 2 * M), dtype=np.complex128)
     ikw = 1j * kw
-    # gap traces per face (sign = -1 left, +1 right; x' = sign b):
-    #   value on G_m:  m=0: P0 + sign Q0;  m>=1: left P + Q e, right P e + Q
-    #   x-derivative on G_m: m=0: Q0 / b;  m>=1: left lam (-P + Q e), right lam (-P e + Q)
-    #   particular value on G_m: U3 (s2_g - b^2 ones_g) / 2c + U5 sign b (b^2 ones_g - 3 s2_g)/6c
-    #   particular x-derivative on Z_n: U3 (-sign b / c) mom0 + U5 (b^2 mom0 - mom2) / 2c
     r = 0
-    for sign, iw, inc_cols in ((-1.0, iA, slice(0, M)), (1.0, iB, slice(M, 2 * M))):
-        # phi continuity on the gap, projected on G_m: sum_n (out_n + inc_n) C[m, n] = gap
-        K[r:r + Mg, iw:iw + M] = Cg
-        rhs[r:r + Mg, inc_cols] = -Cg
-        vp = np.ones(Mg)
-        vq = np.where(np.arange(Mg) == 0, sign, 1.0)
-        if sign < 0:
-            vq[1:] = eg[1:]
-        else:
-            vp[1:] = eg[1:]
-        K[r:r + Mg, iP:iP + Mg] = -np.diag(vp)
-        K[r:r + Mg, iQ:iQ + Mg] = -np.diag(vq)
-        K[r:r + Mg, iU + j3] = -(s2_g - b * b * ones_g) / (2.0 * c)
-        K[r:r + Mg, iU + j5] = -sign * b * (b * b * ones_g - 3.0 * s2_g) / (6.0 * c)
-        r += Mg
-        # phi_x continuity on the full depth, projected on Z_n
-        # water: left ik (inc - out), right ik (out - inc)
-        K[r:r + M, iw:iw + M] = np.diag(ikw) * (1.0 if sign > 0 else -1.0)
-        rhs[r:r + M, inc_cols] = np.diag(ikw) * (1.0 if sign > 0 else -1.0)
-        dp = np.zeros(Mg)
-        dq = np.zeros(Mg)
-        dq[0] = 1.0 / b
-        if sign < 0:
-            dp[1:], dq[1:] = -lam[1:], lam[1:] * eg[1:]
-        else:
-            dp[1:], dq[1:] = -lam[1:] * eg[1:], lam[1:]
-        K[r:r + M, iP:iP + Mg] = -(Cg * dp[:, None]).T
-        K[r:r + M, iQ:iQ + Mg] = -(Cg * dq[:, None]).T
-        K[r:r + M, iU + j3] = -(-sign * b / c) * gap_mom[0]
-        K[r:r + M, iU + j5] = -(b * b * gap_mom[0] - gap_mom[2]) / (2.0 * c)
-        if wall:
-            K[r:r + M, iU + 0] -= wall_mom[0]
-            K[r:r + M, iU + j5] -= wall_mom[1] - (h + zG) * wall_mom[0]
-        r += M
-    # equations of motion: (K_jk / rho_w) (i / omega) U_k + i omega int phi n_j dS = 0
+    for sign, iw, inc_cols in ((-1.0, lay.iA, slice(0, M)), (1.0, lay.iB, slice(M, 2 * M))):
+        r = _face_rows(K, rhs, r, sign, iw, inc_cols, gap, lay, ikw, b, h, zG, wall)
     Kd = (-omega ** 2 * Mm + Cm) / rho_w
-    K[r:r + nd, iU:iU + nd] = Kd * (1j / omega)
-    io = 1j * omega
-    # bottom s = c: n3 = -1, n5 = x'; phi_g(x, c)
-    mexp = np.zeros(Mg)
-    mexp[0] = L
-    mexp[1:] = (1.0 - eg[1:]) / lam[1:]                  # int e^{-lam x}, int e^{lam (x-L)}
-    I1 = np.zeros(Mg)
-    l1 = lam[1:]
-    I1[1:] = (1.0 - eg[1:]) / l1 ** 2 - L * eg[1:] / l1 - b * (1.0 - eg[1:]) / l1
-    row3, row5 = r + j3, r + j5
-    K[row3, iP:iP + Mg] += -io * Gc * mexp
-    K[row3, iQ + 1:iQ + Mg] += -io * Gc[1:] * mexp[1:]
-    K[row3, iU + j3] += -io * (b * c - b ** 3 / (3.0 * c))
-    K[row5, iP + 1:iP + Mg] += io * Gc[1:] * I1[1:]
-    K[row5, iQ + 1:iQ + Mg] += -io * Gc[1:] * I1[1:]
-    K[row5, iQ] += io * Gc[0] * 2.0 * b * b / 3.0
-    K[row5, iU + j5] += io * (2.0 * b ** 5 / 5.0 - 2.0 * b ** 3 * c * c) / (6.0 * c)
-    if wall:
-        # walls: left n1 = -1, n5 = -(s - h - zG), phi = sum (A + I) Z; right with + signs
-        w5 = wall_mom[1] - (h + zG) * wall_mom[0]
-        for sign, iw, inc_cols in ((-1.0, iA, slice(0, M)), (1.0, iB, slice(M, 2 * M))):
-            K[r + 0, iw:iw + M] += io * sign * wall_mom[0]
-            rhs[r + 0, inc_cols] -= io * sign * wall_mom[0]
-            K[row5, iw:iw + M] += io * sign * w5
-            rhs[row5, inc_cols] -= io * sign * w5
-    r += nd
-    assert r == n
-    scale = 1.0 / np.maximum(np.max(np.abs(K), axis=1), 1e-300)
-    sol = np.linalg.solve(K * scale[:, None], rhs * scale[:, None])
+    _motion_rows(K, rhs, r, omega, Kd, gap, lay, M, L, b, h, zG, wall)
+    assert r + nd == n
+    sol = _scaled_solve(K, rhs)
     S = sol[:2 * M]
     if motions:
-        return S, sol[iU:iU + nd] * (1j / omega), dofs
+        return S, sol[lay.iU:lay.iU + nd] * (1j / omega), dofs
     return S
 
 

@@ -48,6 +48,9 @@ D_B = z_b + h of the covered column, and B's levels. Per stage:
   mean of the face profile, on the open side of a floe side its average over A's layer with
   zero on the wall part); the sigma slope of the step columns is taken one-sided, without
   the step.
+
+Kept in one module (about 730 lines): one object, the island, whose face velocities and
+geometry its fluxes, pressure rows and correction share.
 """
 from __future__ import annotations
 
@@ -100,6 +103,40 @@ def layer_box_overlaps(layer_bounds, bounds, lo, hi):
             if ov > 0:
                 R[k, q] = ov / (a1 - a0)
     return R
+
+
+class _SystemChange:
+    """A change of the lid pressure system being gathered (``EdgeIsland.poisson_terms``):
+    matrix entries in the order they are added (duplicates summed), the right side's changes
+    by row, and a right side vector of n rows for whole-array additions."""
+
+    def __init__(self, nx, nl, n):
+        self.nx, self.nl, self.n = nx, nl, n
+        self.rows, self.cols, self.vals = [], [], []
+        self.drhs = {}
+        self.rhs = np.zeros(n)
+
+    def rid(self, j, i, m):
+        """Row of level m of column (j, i) (interior indices)."""
+        return (j * self.nx + i) * self.nl + m
+
+    def add(self, r, c, v):
+        """Add v to the matrix entry (r, c)."""
+        self.rows.append(r)
+        self.cols.append(c)
+        self.vals.append(v)
+
+    def addr(self, r, v):
+        """Add v to the right side's row r."""
+        self.drhs[r] = self.drhs.get(r, 0.0) + v
+
+    def result(self):
+        """(the matrix change (sparse csr, n x n), the right side's change (n,))."""
+        n = self.n
+        dA = sp.coo_matrix((self.vals, (self.rows, self.cols)), shape=(n, n)).tocsr()
+        for r, v in self.drhs.items():
+            self.rhs[r] += v
+        return dA, self.rhs
 
 
 class EdgeIsland:
@@ -489,104 +526,119 @@ class EdgeIsland:
         those of the face velocities (module docstring). Un must hold the island cells'
         predictor velocities (``cell_velocities`` of u*)."""
         g = self.g
+        nl = self.nz + 1
+        acc = _SystemChange(g.nx, nl, g.nx * g.ny * nl)
+        Df = self.face_depth(Dn)
+        self._aligned_terms(acc, u, Un, Df)
+        for q in np.nonzero(self.step)[0]:
+            self._step_face_terms(acc, q, u, Dn, h, Un, Df)
+        self._slope_terms(acc, Dn, h, Un)
+        self._corner_terms(acc, Dn, h)
+        return acc.result()
+
+    def _aligned_terms(self, acc, u, Un, Df):
+        """The aligned faces' terms into ``acc``: the predictor flux of the face velocities
+        u (m/s) instead of the kernel's (from the cell velocities Un), and the horizontal
+        pressure differences of level m alone instead of the kernel's weighted mean; Df
+        the faces' depths (m)."""
+        g = self.g
         nz, nl, dx = self.nz, self.nz + 1, g.dx
         nx = g.nx
-        rows, cols, vals = [], [], []
-        drhs = {}
-
-        def rid(j, i, m):
-            return (j * nx + i) * nl + m
-
-        def add(r, c, v):
-            rows.append(r)
-            cols.append(c)
-            vals.append(v)
-
-        def addr(r, v):
-            drhs[r] = drhs.get(r, 0.0) + v
-
-        Df = self.face_depth(Dn)
+        rid, add = acc.rid, acc.add
         dtop = 1.0 - g.sigc[-1]
-        n = g.nx * g.ny * nl
-        rhs = np.zeros(n)
-        # aligned faces: the predictor flux of the face velocities instead of the kernel's
         al = np.nonzero(~self.step)[0]
-        if al.size:
-            jj = self.fj[al] + NG
-            UL = Un[:, jj, self.iL[al] + NG]  # (nz, na)
-            UR = Un[:, jj, self.iR[al] + NG]
-            ker = np.empty((al.size, nl))
-            ker[:, 0] = g.sigc[0] * 0.5 * (UL[0] + UR[0])
-            ker[:, nz] = dtop * 0.5 * (UL[nz - 1] + UR[nz - 1])
-            if nz > 1:
-                ker[:, 1:nz] = 0.25 * g.dsd[None, 1:] * (UL[:-1] + UR[:-1] + UL[1:]
-                                                          + UR[1:]).T
-            new = Df[al, None] * self.dsl[None, :] * u[al]
-            ok = np.ones((al.size, nl), bool)
-            ok[:, nz] = self.cov_face[al]
-            diff = np.where(ok, (new - ker) / dx, 0.0)
-            for i_arr, sgn in ((self.iL[al], 1.0), (self.iR[al], -1.0)):
-                base = ((self.fj[al] * nx + i_arr) * nl)[:, None] + np.arange(nl)[None, :]
-                np.add.at(rhs, base.ravel(), (-sgn * diff).ravel())
-            # the face velocities take the gradient of level m alone (``correct``), the
-            # kernel's rows the levels' weighted mean: its horizontal terms replaced
-            for a, q in enumerate(al):
-                j = self.fj[q]
-                mtop = nz if self.cov_face[q] else nz - 1
-                for i, s in ((self.iL[q], 1.0), (self.iR[q], -1.0)):
-                    for m in range(mtop + 1):
-                        fac = s * self.dsl[m] * Df[q] / dx
-                        for lev, w in self._kernel_weights(m):
-                            dw = (1.0 if lev == m else 0.0) - w
-                            if dw != 0.0:
-                                add(rid(j, i, m), rid(j, self.iL[q], lev), dw * fac / dx)
-                                add(rid(j, i, m), rid(j, self.iR[q], lev), -dw * fac / dx)
-        for q in np.nonzero(self.step)[0]:
+        if not al.size:
+            return
+        jj = self.fj[al] + NG
+        UL = Un[:, jj, self.iL[al] + NG]  # (nz, na)
+        UR = Un[:, jj, self.iR[al] + NG]
+        ker = np.empty((al.size, nl))
+        ker[:, 0] = g.sigc[0] * 0.5 * (UL[0] + UR[0])
+        ker[:, nz] = dtop * 0.5 * (UL[nz - 1] + UR[nz - 1])
+        if nz > 1:
+            ker[:, 1:nz] = 0.25 * g.dsd[None, 1:] * (UL[:-1] + UR[:-1] + UL[1:]
+                                                      + UR[1:]).T
+        new = Df[al, None] * self.dsl[None, :] * u[al]
+        ok = np.ones((al.size, nl), bool)
+        ok[:, nz] = self.cov_face[al]
+        diff = np.where(ok, (new - ker) / dx, 0.0)
+        for i_arr, sgn in ((self.iL[al], 1.0), (self.iR[al], -1.0)):
+            base = ((self.fj[al] * nx + i_arr) * nl)[:, None] + np.arange(nl)[None, :]
+            np.add.at(acc.rhs, base.ravel(), (-sgn * diff).ravel())
+        # the face velocities take the gradient of level m alone (``correct``), the
+        # kernel's rows the levels' weighted mean: its horizontal terms replaced
+        for q in al:
             j = self.fj[q]
-            jj = j + NG
-            iL, iR = self.iL[q], self.iR[q]
-            UL, UR = Un[:, jj, iL + NG], Un[:, jj, iR + NG]
-            # the kernel's predictor flux of dual cell m at this face (from cell velocities)
-            def fst_ker(m):
-                if m == 0:
-                    return g.sigc[0] * 0.5 * (UL[0] + UR[0])
-                if m == nz:
-                    return dtop * 0.5 * (UL[nz - 1] + UR[nz - 1])
-                return 0.25 * g.dsd[m] * (UL[m - 1] + UR[m - 1] + UL[m] + UR[m])
-            # floe side: remove the kernel's terms (sigma-index coupling, mean depth)
-            dA, dB = Dn[jj, iL + NG], Dn[jj, iR + NG]
-            df = 0.5 * (dA + dB)
-            for i, s in ((iL, 1.0), (iR, -1.0)):
-                mtop = nz if self.cov[j, i] else nz - 1
+            mtop = nz if self.cov_face[q] else nz - 1
+            for i, s in ((self.iL[q], 1.0), (self.iR[q], -1.0)):
                 for m in range(mtop + 1):
-                    dsm = dtop if m == nz else g.dsd[m]
-                    fac = s * dsm * df / dx
-                    r = rid(j, i, m)
-                    addr(r, s * fst_ker(m) / dx)
+                    fac = s * self.dsl[m] * Df[q] / dx
                     for lev, w in self._kernel_weights(m):
-                        add(r, rid(j, iL, lev), -w * fac / dx)
-                        add(r, rid(j, iR, lev), w * fac / dx)
-            # and add the Galerkin coupling (module docstring)
-            C, R, io, fac = self._step_weights(Dn, h, q)
-            ic = iR if io == iL else iL
-            delta = Df[q] * self.dsl  # heights of the face's dual cells (m)
-            sides = {}
-            sides[ic] = (np.eye(nl) * delta[None, :], nl)  # covered: aligned, levels 0..nz
-            sides[io] = (C, nz)  # open: levels 0..nz-1 (P = 0 at the surface)
-            sgn = {iL: (1.0, -1.0), iR: (-1.0, 1.0)}  # (s: outflow sign, sigma: gradient)
-            for X, (CX, nX) in sides.items():
-                sX = sgn[X][0]
-                for m in range(nX):
-                    r = rid(j, X, m)
-                    addr(r, -sX * float(CX[m] @ u[q]) / dx)
-                    for Y, (CY, nY) in sides.items():
-                        sigY = sgn[Y][1]
-                        w = (CX[m][None, :] * CY[:nY] * fac[None, :]
-                             / delta[None, :]).sum(axis=1)
-                        for mp in range(nY):
-                            if w[mp] != 0.0:
-                                add(r, rid(j, Y, mp), -sX * sigY * w[mp] / dx ** 2)
-        # one-sided sigma slope in the step columns (the vertical fluxes of their dual cells)
+                        dw = (1.0 if lev == m else 0.0) - w
+                        if dw != 0.0:
+                            add(rid(j, i, m), rid(j, self.iL[q], lev), dw * fac / dx)
+                            add(rid(j, i, m), rid(j, self.iR[q], lev), -dw * fac / dx)
+
+    def _step_face_terms(self, acc, q, u, Dn, h, Un, Df):
+        """The terms of floe side q into ``acc``: the kernel's predictor flux and pressure
+        coupling of the two columns (by sigma index, at their mean depth) removed, and the
+        Galerkin coupling of the face velocities u (m/s) added (module docstring); Df the
+        faces' depths (m)."""
+        g = self.g
+        nz, nl, dx = self.nz, self.nz + 1, g.dx
+        rid, add, addr = acc.rid, acc.add, acc.addr
+        dtop = 1.0 - g.sigc[-1]
+        j = self.fj[q]
+        jj = j + NG
+        iL, iR = self.iL[q], self.iR[q]
+        UL, UR = Un[:, jj, iL + NG], Un[:, jj, iR + NG]
+        # the kernel's predictor flux of dual cell m at this face (from cell velocities)
+        def fst_ker(m):
+            if m == 0:
+                return g.sigc[0] * 0.5 * (UL[0] + UR[0])
+            if m == nz:
+                return dtop * 0.5 * (UL[nz - 1] + UR[nz - 1])
+            return 0.25 * g.dsd[m] * (UL[m - 1] + UR[m - 1] + UL[m] + UR[m])
+        # floe side: remove the kernel's terms (sigma-index coupling, mean depth)
+        df = 0.5 * (Dn[jj, iL + NG] + Dn[jj, iR + NG])
+        for i, s in ((iL, 1.0), (iR, -1.0)):
+            mtop = nz if self.cov[j, i] else nz - 1
+            for m in range(mtop + 1):
+                dsm = dtop if m == nz else g.dsd[m]
+                fac = s * dsm * df / dx
+                r = rid(j, i, m)
+                addr(r, s * fst_ker(m) / dx)
+                for lev, w in self._kernel_weights(m):
+                    add(r, rid(j, iL, lev), -w * fac / dx)
+                    add(r, rid(j, iR, lev), w * fac / dx)
+        # and add the Galerkin coupling (module docstring)
+        C, R, io, fac = self._step_weights(Dn, h, q)
+        ic = iR if io == iL else iL
+        delta = Df[q] * self.dsl  # heights of the face's dual cells (m)
+        sides = {}
+        sides[ic] = (np.eye(nl) * delta[None, :], nl)  # covered: aligned, levels 0..nz
+        sides[io] = (C, nz)  # open: levels 0..nz-1 (P = 0 at the surface)
+        sgn = {iL: (1.0, -1.0), iR: (-1.0, 1.0)}  # (s: outflow sign, sigma: gradient)
+        for X, (CX, nX) in sides.items():
+            sX = sgn[X][0]
+            for m in range(nX):
+                r = rid(j, X, m)
+                addr(r, -sX * float(CX[m] @ u[q]) / dx)
+                for Y, (CY, nY) in sides.items():
+                    sigY = sgn[Y][1]
+                    w = (CX[m][None, :] * CY[:nY] * fac[None, :]
+                         / delta[None, :]).sum(axis=1)
+                    for mp in range(nY):
+                        if w[mp] != 0.0:
+                            add(r, rid(j, Y, mp), -sX * sigY * w[mp] / dx ** 2)
+
+    def _slope_terms(self, acc, Dn, h, Un):
+        """The one-sided sigma slope of the step columns (``_step_slopes``) into ``acc``: the
+        change of their dual cells' vertical fluxes from the kernel's central slope (their
+        predictor part from the cell velocities Un (m/s), and the pressure coupling)."""
+        g = self.g
+        nz, dx = self.nz, g.dx
+        rid, add, addr = acc.rid, acc.add, acc.addr
         for j, i in self.slope_cells:
             jj, ii = j + NG, i + NG
             Dc = Dn[jj, ii]
@@ -615,7 +667,13 @@ class EdgeIsland:
                     for lev in (kc, kc + 1):
                         add(r, rid(j, i + 1, lev), -dgx)
                         add(r, rid(j, i - 1, lev), dgx)
-        # the vertical fluxes next to the corners: f - 1 times the kernel's conductance
+
+    def _corner_terms(self, acc, Dn, h):
+        """The vertical fluxes next to the corners (``corner_layers``) into ``acc``: f - 1
+        times the kernel's conductance."""
+        g = self.g
+        nz = self.nz
+        rid, add = acc.rid, acc.add
         for j, i, k, f, zx in self.corner_layers(Dn, h):
             Dc = Dn[j + NG, i + NG]
             c1 = (f - 1.0) * (1.0 + zx * zx) / (g.dsig[k] * Dc)
@@ -625,10 +683,6 @@ class EdgeIsland:
                     continue  # the open column's surface row: P = 0
                 add(rid(j, i, m), rid(j, i, k), sb * c1)
                 add(rid(j, i, m), rid(j, i, k + 1), -sb * c1)
-        dA = sp.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
-        for r, v in drhs.items():
-            rhs[r] += v
-        return dA, rhs
 
     def correct(self, u, Dn, h, P):
         """Face velocities after the projection: u - (the gradient the matrix holds)."""
