@@ -50,7 +50,6 @@ def write(path: str | Path, outdir: str | Path | None = None, fps: float = 8.0,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib import animation
-    from matplotlib.collections import PolyCollection
 
     path = Path(path)
     out = Path(outdir) if outdir else path.parent
@@ -65,30 +64,8 @@ def write(path: str | Path, outdir: str | Path | None = None, fps: float = 8.0,
         ax.set_aspect("equal")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        mesh = hatch = dots = polys = None
-        if snaps is not None and "eta" in snaps:
-            x, y = snaps["x"][:], snaps["y"][:]
-
-            def open_eta(i):
-                return np.where(snaps["covered"][i] != 0, np.nan, snaps["eta"][i])
-
-            lim = max([float(np.nanmax(np.abs(open_eta(i)), initial=0.0))
-                       for i in range(len(times))] + [1e-6])
-            mesh = ax.pcolormesh(x, y, open_eta(0), cmap="RdBu_r", vmin=-lim, vmax=lim,
-                                 shading="nearest")
-            fig.colorbar(mesh, ax=ax, label="surface elevation eta (m)", shrink=0.8)
-            hatch = ax.contourf(x, y, snaps["covered"][0], levels=[0.5, 1.5], colors="none",
-                                hatches=["//"])
-        if elems is not None:
-            p = elems["position"][0]
-            frag = elems["fragment"][:]
-            dots = ax.scatter(p[:, 0], p[:, 1], s=4, c=frag[0], cmap="tab20",
-                              vmin=0, vmax=max(19, int(frag.max())))
-        if outl is not None:
-            top = outl["face"][:] == 1
-            floe = outl["floe"][:][top]
-            polys = PolyCollection([], facecolor="0.85", edgecolor="k", alpha=0.8)
-            ax.add_collection(polys)
+        mesh, hatch, dots, polys, x, y, top, floe = _first_frame(fig, ax, snaps, elems, outl,
+                                                                 len(times))
         if mesh is None:
             ax.autoscale()
         title = ax.set_title("")
@@ -99,7 +76,7 @@ def write(path: str | Path, outdir: str | Path | None = None, fps: float = 8.0,
             title.set_text(f"{path.stem}: t = {t:.2f} s")
             i = _nearest(snaps, t)
             if mesh is not None and i is not None:
-                mesh.set_array(open_eta(i).ravel())
+                mesh.set_array(_open_eta(snaps, i).ravel())
                 hatch.remove()
                 hatch = ax.contourf(x, y, snaps["covered"][i], levels=[0.5, 1.5],
                                     colors="none", hatches=["//"])
@@ -119,15 +96,59 @@ def write(path: str | Path, outdir: str | Path | None = None, fps: float = 8.0,
             ax.set_ylim(v[..., 1].min() - 1, v[..., 1].max() + 1)
         anim = animation.FuncAnimation(fig, draw, frames=len(times), blit=False)
         target = out / f"{path.stem}.{fmt}"
-        if fmt == "mp4":
-            if exe is None:
-                raise RuntimeError("no ffmpeg for an MP4: pip install imageio-ffmpeg, or ask "
-                                   "for a GIF")
-            matplotlib.rcParams["animation.ffmpeg_path"] = exe
-            writer = animation.FFMpegWriter(fps=fps, codec="libx264",
-                                            extra_args=["-pix_fmt", "yuv420p"])
-        else:
-            writer = animation.PillowWriter(fps=fps)
-        anim.save(target, writer=writer, dpi=100)
+        anim.save(target, writer=_writer(fmt, fps, exe), dpi=100)
         plt.close(fig)
     return target
+
+
+def _open_eta(snaps: h5py.Group, i: int) -> np.ndarray:
+    """Wave snapshot ``i``'s surface elevation eta (m), NaN in the covered cells."""
+    return np.where(snaps["covered"][i] != 0, np.nan, snaps["eta"][i])
+
+
+def _first_frame(fig, ax, snaps, elems, outl, n_frames: int):
+    """Draw the first frame on ``ax``: eta of the open water (colour range the largest |eta| of
+    the ``n_frames`` snapshots) with its colour bar and the covered cells hatched, the elements
+    coloured by fragment, an empty collection for the floes' top-face outlines. Returns
+    ``(mesh, hatch, dots, polys, x, y, top, floe)``: the artists (None where the run has no such
+    data), the snapshots' cell centres, the outline rows of the top faces and their floes."""
+    from matplotlib.collections import PolyCollection
+
+    mesh = hatch = dots = polys = None
+    x = y = top = floe = None
+    if snaps is not None and "eta" in snaps:
+        x, y = snaps["x"][:], snaps["y"][:]
+        lim = max([float(np.nanmax(np.abs(_open_eta(snaps, i)), initial=0.0))
+                   for i in range(n_frames)] + [1e-6])
+        mesh = ax.pcolormesh(x, y, _open_eta(snaps, 0), cmap="RdBu_r", vmin=-lim, vmax=lim,
+                             shading="nearest")
+        fig.colorbar(mesh, ax=ax, label="surface elevation eta (m)", shrink=0.8)
+        hatch = ax.contourf(x, y, snaps["covered"][0], levels=[0.5, 1.5], colors="none",
+                            hatches=["//"])
+    if elems is not None:
+        p = elems["position"][0]
+        frag = elems["fragment"][:]
+        dots = ax.scatter(p[:, 0], p[:, 1], s=4, c=frag[0], cmap="tab20",
+                          vmin=0, vmax=max(19, int(frag.max())))
+    if outl is not None:
+        top = outl["face"][:] == 1
+        floe = outl["floe"][:][top]
+        polys = PolyCollection([], facecolor="0.85", edgecolor="k", alpha=0.8)
+        ax.add_collection(polys)
+    return mesh, hatch, dots, polys, x, y, top, floe
+
+
+def _writer(fmt: str, fps: float, exe: str | None):
+    """The matplotlib movie writer for ``fmt``: H.264 by ``exe`` (ffmpeg) for "mp4", else an
+    animated GIF by Pillow."""
+    import matplotlib
+    from matplotlib import animation
+
+    if fmt == "mp4":
+        if exe is None:
+            raise RuntimeError("no ffmpeg for an MP4: pip install imageio-ffmpeg, or ask "
+                               "for a GIF")
+        matplotlib.rcParams["animation.ffmpeg_path"] = exe
+        return animation.FFMpegWriter(fps=fps, codec="libx264",
+                                      extra_args=["-pix_fmt", "yuv420p"])
+    return animation.PillowWriter(fps=fps)

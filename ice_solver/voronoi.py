@@ -30,6 +30,9 @@ mass centre zero (Newton, minimum norm, the volume above every level of the wind
 that rho = A from a to the top face; a light floe gets the mirror image at the bottom face, and
 where no such window exists the least-squares heights stay. Figures: benchmarks/README_ice.md
 ("Floating").
+
+Kept in one module (about 580 lines): the volumes and the heights are two steps of one
+construction, the heights fitted to the volumes and cell extents the tessellation gives.
 """
 from __future__ import annotations
 
@@ -107,8 +110,11 @@ def element_volumes(positions, floe, z_bottom: float = 0.0, *, diameter: float |
     return (vol, zlo + z_bottom, zhi + z_bottom) if extents else vol
 
 
-def _mirror_volumes(p: np.ndarray, plan: np.ndarray, thickness: float, diameter: float):
-    n = len(p)
+def _mirror_points(p: np.ndarray, plan: np.ndarray, thickness: float, diameter: float):
+    """The mirror images (list of (k, 3) arrays, floe frame) of the elements ``p`` near the
+    solid's faces: across the bottom and top faces those within ``MIRROR_MARGIN`` D, across
+    each side of the convex ccw ``plan`` those within ``MIRROR_MARGIN`` D of it and within
+    ``MIRROR_ALONG`` D beyond its ends."""
     margin = MIRROR_MARGIN * diameter
     along_margin = MIRROR_ALONG * diameter
     mirrors = []
@@ -130,6 +136,13 @@ def _mirror_volumes(p: np.ndarray, plan: np.ndarray, thickness: float, diameter:
         q = p[near].copy()
         q[:, :2] += 2 * dist[near, None] * nrm
         mirrors.append(q)
+    return mirrors
+
+
+def _mirror_volumes(p: np.ndarray, plan: np.ndarray, thickness: float, diameter: float):
+    n = len(p)
+    mirrors = _mirror_points(p, plan, thickness, diameter)
+    m = len(plan)
     outside = np.zeros(n, bool)
     for e in range(m):
         a, b = plan[e], plan[(e + 1) % m]
@@ -402,9 +415,40 @@ def top_window_heights(z, volumes, diameters, thickness: float, h_fit, *, xy=Non
     w0 = vol / (2 * (t - z))               # area of an element's slab ending at the top face
     eligible = 2 * (t - z) <= hi
     rel = None if xy is None else (xy - np.average(xy, axis=0, weights=vol)) / math.sqrt(area)
-    # 1. the window's bottom a: the lowest level where the elements that must cover it are
-    # not already above A, then a few higher levels while the tops' spread is above 0.1 % t
     movable = z + 0.5 * lo                 # above this an element's slab cannot end below a
+    best = _best_window(z, vol, w0, t, area, movable, eligible, rel)
+    if best is None:
+        return None
+    inc, a, _, u = best
+    c = np.flatnonzero(inc)
+    h = np.asarray(h_fit, float).copy()
+    h[c] = 2 * (t + u - z[c])
+    a = max(a, float(np.max(z[c] - h[c] / 2)))  # C's bottoms at or below a
+    h = _refit_below(z, vol, d, t, h, a, ~inc, lo, hi, iterations, step)
+    return None if h is None else (h, a)
+
+
+def _refit_below(z, vol, d, t, h, a, rest, lo, hi, iterations, step):
+    """Step 3 of ``top_window_heights``: the heights ``h`` with the elements ``rest`` (bool
+    mask, those outside the covering set) refitted (``_fit_heights``) with their tops at or
+    below the window's bottom ``a``; None where one of them cannot have its shortest slab
+    (``lo``) there."""
+    if np.any(rest):
+        cap = 2 * (a - z[rest])
+        if np.any(cap < lo[rest] - 1e-12):
+            return None
+        hi_r = hi.copy()
+        hi_r[rest] = np.minimum(hi[rest], cap)
+        h[rest] = np.clip(h[rest], lo[rest], hi_r[rest])
+        h = _fit_heights(z, vol, d, t, h, lo, hi_r, rest, iterations, step)
+    return h
+
+
+def _best_window(z, vol, w0, t, area, movable, eligible, rel):
+    """Steps 1-2 of ``top_window_heights`` over the window bottoms tried: the window's bottom a
+    is the lowest level where the elements that must cover it (``movable`` above a) are not
+    already above A, then a few higher levels while the tops' spread is above 0.1 % t.
+    ``_covering``'s answer with the least spread, or None."""
     a0 = 2 * float(z.max()) - t
     for cand in np.r_[a0, np.sort(movable[movable >= a0])]:
         if w0[movable > cand].sum() <= area:
@@ -421,24 +465,7 @@ def top_window_heights(z, volumes, diameters, thickness: float, h_fit, *, xy=Non
             best = got
         if best is not None and best[2] <= 1e-3 * t:
             break
-    if best is None:
-        return None
-    inc, a, _, u = best
-    c = np.flatnonzero(inc)
-    h = np.asarray(h_fit, float).copy()
-    h[c] = 2 * (t + u - z[c])
-    a = max(a, float(np.max(z[c] - h[c] / 2)))  # C's bottoms at or below a
-    # 3. refit the others below a
-    rest = ~inc
-    if np.any(rest):
-        cap = 2 * (a - z[rest])
-        if np.any(cap < lo[rest] - 1e-12):
-            return None
-        hi_r = hi.copy()
-        hi_r[rest] = np.minimum(hi[rest], cap)
-        h[rest] = np.clip(h[rest], lo[rest], hi_r[rest])
-        h = _fit_heights(z, vol, d, t, h, lo, hi_r, rest, iterations, step)
-    return h, a
+    return best
 
 
 def _covering(z, vol, w0, t, area, a, forced, eligible, rel):

@@ -224,43 +224,47 @@ def cell_forces(model, p_lid=None, level=None) -> np.ndarray:
     pt = np.where(cov, p, 0.0)
     e = np.zeros_like(top) if level is None else np.where(cov, level, 0.0)
     half = 0.5 * model.rho * model.g
-
-    def rest(e, lo, hi, covered):
-        """N/m: rho g (e - z) over a wall from lo up to hi (up to e beside an open column),
-        the part below e."""
-        return half * (np.maximum(e - lo, 0.0) ** 2
-                       - np.where(covered, np.maximum(e - hi, 0.0) ** 2, 0.0))
-
-    def level_step(ea, eb, za, zb, both):
-        """N/m: rho g (e_b - e_a) over the depth both columns' ice reaches below their mean
-        level, on a face between two covered columns (the level's gradient over the ice
-        that a shared covered region has no walls for); zero without ``level``."""
-        if level is None:
-            return 0.0
-        d = np.maximum(0.5 * (ea + eb) - np.maximum(za, zb), 0.0)
-        return np.where(both, 2.0 * half * (eb - ea) * d, 0.0)
-
-    # x faces between interior columns; the deeper column's ice carries the wall
-    za, zb_ = top[:, :-1], top[:, 1:]
-    pm = (zb_ - za) * 0.5 * (pt[:, :-1] + pt[:, 1:])
-    west = pm - rest(e[:, :-1], za, zb_, cov[:, 1:])
-    east = pm + rest(e[:, 1:], zb_, za, cov[:, :-1])
-    F[:, :-1, 0] -= np.where((za < zb_) & cov[:, :-1], west * g.dy, 0.0)
-    F[:, 1:, 0] -= np.where((za > zb_) & cov[:, 1:], east * g.dy, 0.0)
-    step = level_step(e[:, :-1], e[:, 1:], za, zb_, cov[:, :-1] & cov[:, 1:]) * g.dy
-    F[:, :-1, 0] -= 0.5 * step
-    F[:, 1:, 0] -= 0.5 * step
+    # x faces between interior columns (west | east), then y faces (south | north) on the
+    # transposed arrays
+    _side_forces(F[..., 0], top, pt, e, cov, half, g.dy, level is not None)
     if g.has_y:
-        za, zb_ = top[:-1, :], top[1:, :]
-        pm = (zb_ - za) * 0.5 * (pt[:-1, :] + pt[1:, :])
-        south = pm - rest(e[:-1, :], za, zb_, cov[1:, :])
-        north = pm + rest(e[1:, :], zb_, za, cov[:-1, :])
-        F[:-1, :, 1] -= np.where((za < zb_) & cov[:-1, :], south * g.dx, 0.0)
-        F[1:, :, 1] -= np.where((za > zb_) & cov[1:, :], north * g.dx, 0.0)
-        step = level_step(e[:-1, :], e[1:, :], za, zb_, cov[:-1, :] & cov[1:, :]) * g.dx
-        F[:-1, :, 1] -= 0.5 * step
-        F[1:, :, 1] -= 0.5 * step
+        _side_forces(F[..., 1].T, top.T, pt.T, e.T, cov.T, half, g.dx, level is not None)
     F[..., 0] += model.lid.drag_stress[..., 0] * A
     F[..., 1] += model.lid.drag_stress[..., 1] * A
     F[~cov] = 0.0
     return F
+
+
+def _wall_rest(half, e, lo, hi, covered):
+    """N/m: rho g (e - z) over a wall from lo up to hi (up to e beside an open column), the
+    part below e (``half`` = rho g / 2)."""
+    return half * (np.maximum(e - lo, 0.0) ** 2
+                   - np.where(covered, np.maximum(e - hi, 0.0) ** 2, 0.0))
+
+
+def _level_step(half, ea, eb, za, zb, both, with_level):
+    """N/m: rho g (e_b - e_a) over the depth both columns' ice reaches below their mean level,
+    on a face between two covered columns (the level's gradient over the ice that a shared
+    covered region has no walls for); zero without a ``level`` (``with_level`` False)."""
+    if not with_level:
+        return 0.0
+    d = np.maximum(0.5 * (ea + eb) - np.maximum(za, zb), 0.0)
+    return np.where(both, 2.0 * half * (eb - ea) * d, 0.0)
+
+
+def _side_forces(F, top, pt, e, cov, half, width, with_level):
+    """Subtract in place from ``F`` (N, (rows, cols), one force component) the side forces of
+    ``cell_forces`` on the faces between neighbouring columns along axis 1: ``top`` the
+    columns' tops (m), ``pt`` their top pressures (Pa), ``e`` their reference levels (m),
+    ``cov`` covered, ``width`` the faces' width (m). The deeper column's ice carries the wall;
+    the level's step is shared half and half."""
+    za, zb_ = top[:, :-1], top[:, 1:]
+    pm = (zb_ - za) * 0.5 * (pt[:, :-1] + pt[:, 1:])
+    lower = pm - _wall_rest(half, e[:, :-1], za, zb_, cov[:, 1:])
+    upper = pm + _wall_rest(half, e[:, 1:], zb_, za, cov[:, :-1])
+    F[:, :-1] -= np.where((za < zb_) & cov[:, :-1], lower * width, 0.0)
+    F[:, 1:] -= np.where((za > zb_) & cov[:, 1:], upper * width, 0.0)
+    step = _level_step(half, e[:, :-1], e[:, 1:], za, zb_, cov[:, :-1] & cov[:, 1:],
+                       with_level) * width
+    F[:, :-1] -= 0.5 * step
+    F[:, 1:] -= 0.5 * step
