@@ -38,7 +38,8 @@ def main(argv=None):
     here = os.path.dirname(__file__)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scene", nargs="?", default=os.path.join(here, "lid_cost_rigid.toml"))
-    ap.add_argument("--duration", type=float, default=0.5)
+    ap.add_argument("--duration", type=float, default=0.5,
+                    help="run to the first window end at or past this time (s)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--motion", type=int, default=0, metavar="N")
     ap.add_argument("--jacobian", type=float, default=None, metavar="T")

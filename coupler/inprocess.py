@@ -134,6 +134,9 @@ class LocalPair:
         return self.sink.merged(name)
 
     def run(self, duration: float | None = None) -> "LocalPair":
-        """Windows until ``duration`` (s; default: the scene's end)."""
+        """Windows until the first window end at or past ``duration`` (s; default: the
+        scene's end). The windows are the scene's: a run in pieces takes the same windows as
+        a run whole, and a ``duration`` short of ``scene.duration`` does not cut the last
+        window (the coordinator ends a run exactly at ``scene.duration``)."""
         self.loop.run(None if duration is None else to_ticks(duration))
         return self
