@@ -574,6 +574,8 @@ def _cross_checks(scene: Scene, ctx):
             inside_y = g.ny == 1 or (g.y0 <= y - r and y + r <= g.y1)
             if g.ny == 1:  # a 2-D flume: only the centre needs to be inside across y
                 inside_y = g.y0 <= y <= g.y1
+            if "y" in getattr(s.ice.params, "periodic", ()):  # ice periodic across y: the
+                inside_y = g.y0 <= y < g.y1                  # centre in the period
             if not (inside_x and inside_y):
                 raise ctx_error(ctx, f"{key}.center", "floe outside the domain", f.center,
                                  f"a floe inside x {g.x0}..{g.x1} m, y {g.y0}..{g.y1} m "

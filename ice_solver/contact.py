@@ -40,6 +40,17 @@ Broad phase: sweep and prune (sort the plan bounding boxes along one axis, keep 
 whose intervals overlap on both axes) over boxes grown by a skin, reused until some floe has
 moved half the skin (a Verlet list, Verlet 1967); then a bounding-circle test. ``all_pairs``
 is the brute-force reference it is checked and benchmarked against.
+
+Periodic axes (``periods``: a plan axis of period L, m): a pair touches through its minimum
+image (Allen & Tildesley 1987, "Computer Simulation of Liquids", section 1.5.2), the partner
+b shifted by a whole number of periods to lie within L / 2 of a along the axis; that image is
+unique for touching floes when L >= 2 (r_a + r_b) for their bounding radii r. The sweep runs
+over the floes wrapped into the period and ghost copies, shifted by +-L, of those whose grown
+box reaches within the largest grown half-size of an end; a ghost pair is kept as the pair of
+the two real floes. The list holds pairs only (the image is found at each evaluation), so it
+stays valid when a floe is wrapped, and the moves that trigger a rebuild are measured by their
+minimum image too. The narrow phase and the force law work on a and the image of b; b's torque
+arm is taken about its image's centre, so the forces stay equal and opposite at one point.
 """
 from __future__ import annotations
 
@@ -124,6 +135,51 @@ def all_pairs(n: int) -> np.ndarray:
     """Every pair (i < j) of n floes, (n (n-1) / 2, 2): the brute-force broad phase."""
     i, j = np.triu_indices(n, 1)
     return np.column_stack([i, j]).astype(np.int64)
+
+
+def minimum_image(d: np.ndarray, periods) -> np.ndarray:
+    """Shift (same shape as ``d``, m) that takes the plan separations ``d`` (n, 2) m to their
+    minimum image along each periodic axis of ``periods`` [(axis, lo, L)]: -L round(d / L)."""
+    sh = np.zeros_like(d)
+    for axis, _, length in periods:
+        sh[:, axis] = -length * np.round(d[:, axis] / length)
+    return sh
+
+
+def wrap(c: np.ndarray, lo: float, length: float) -> np.ndarray:
+    """Coordinates ``c`` (m) mapped into the period lo .. lo + L: lo + mod(c - lo, L), where
+    round-off at the top end gives lo (non-finite values stay non-finite)."""
+    w = lo + np.mod(c - lo, length)
+    return np.where(w - lo >= length, lo, w)
+
+
+def periodic_sweep_pairs(xy: np.ndarray, g: np.ndarray, periods) -> np.ndarray:
+    """Pairs (i < j, lexicographic) of floes at plan centres ``xy`` (n, 2) m whose boxes of
+    half-size ``g`` (n,) m overlap in some periodic image (``periods`` [(axis, lo, L)]):
+    ``sweep_pairs`` over the floes wrapped into the period and their ghosts."""
+    n = len(xy)
+    pos = xy.copy()
+    for axis, lo, length in periods:
+        pos[:, axis] = wrap(pos[:, axis], lo, length)
+    owner = np.arange(n)
+    reach = float(g.max())
+    for axis, lo, length in periods:
+        c = pos[:, axis]
+        parts_p, parts_o = [pos], [owner]
+        for sel, shift in ((c - g[owner] <= lo + reach, length),
+                           (c + g[owner] >= lo + length - reach, -length)):
+            ghost = pos[sel].copy()
+            ghost[:, axis] += shift
+            parts_p.append(ghost)
+            parts_o.append(owner[sel])
+        pos, owner = np.concatenate(parts_p), np.concatenate(parts_o)
+    gg = g[owner][:, None]
+    p = sweep_pairs(pos - gg, pos + gg)
+    if len(p) == 0:
+        return p
+    p = np.sort(owner[p], axis=1)
+    p = p[p[:, 0] != p[:, 1]]
+    return np.unique(p, axis=0).astype(np.int64).reshape(-1, 2)
 
 
 def sweep_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -321,12 +377,13 @@ class Contacts:
     bounding radius), ``thickness`` (nf,) m, ``mass`` (nf,) kg; ``walls`` {name: coordinate};
     ``modulus`` E (Pa), ``restitution`` e, ``friction`` mu; ``max_overlap``: a contact deeper
     than this fraction of the thinner floe's thickness stops the run; ``names`` (scene keys,
-    for messages); ``broad``: "sweep" (default) or "all" (the brute-force reference).
+    for messages); ``broad``: "sweep" (default) or "all" (the brute-force reference);
+    ``periods``: periodic plan axes [(axis, lo, L)] (m), contacts through the minimum image.
     """
 
     def __init__(self, polygons, is_disc, radius, bound, thickness, mass, *, walls=None,
                  modulus: float, restitution: float, friction: float, max_overlap: float,
-                 names=None, broad: str = "sweep"):
+                 names=None, broad: str = "sweep", periods=()):
         if broad not in ("sweep", "all"):
             raise ValueError(f"broad phase must be 'sweep' or 'all', got {broad!r}")
         self.poly = np.asarray(polygons, dtype=np.float64)
@@ -341,6 +398,7 @@ class Contacts:
         self.zeta = damping_ratio(restitution)
         self.names = list(names) if names is not None else [str(i) for i in range(self.nf)]
         self.broad = broad
+        self.periods = [(int(a), float(lo), float(length)) for a, lo, length in periods]
         self.skin = SKIN_FRACTION * float(self.bound.min()) if self.nf else 0.0
         self._built = None
         self._cand = np.zeros((0, 2), np.int64)
@@ -359,11 +417,20 @@ class Contacts:
             return np.zeros((0, 2), np.int64)
         if self.broad == "all":
             return all_pairs(self.nf)
-        if self._built is None or np.max(np.abs(xy - self._built)) > 0.5 * self.skin:
-            g = (self.bound + 0.5 * self.skin)[:, None]
-            self._cand = sweep_pairs(xy - g, xy + g)
+        if self._built is None or np.max(np.abs(self._moved(xy))) > 0.5 * self.skin:
+            g = self.bound + 0.5 * self.skin
+            if self.periods:
+                self._cand = periodic_sweep_pairs(xy, g, self.periods)
+            else:
+                self._cand = sweep_pairs(xy - g[:, None], xy + g[:, None])
             self._built = xy.copy()
         return self._cand
+
+    def _moved(self, xy):
+        """Plan moves (m) since the list was built; on a periodic axis the minimum image, so
+        that a floe wrapped into the period has not moved."""
+        d = xy - self._built
+        return d + minimum_image(d, self.periods) if self.periods else d
 
     def reset(self):
         """Forget the Verlet list (after the state jumped, e.g. a restore)."""
@@ -380,6 +447,11 @@ class Contacts:
     def geometry(self, X, R):
         """Every contact: (a, b, n, depth, point (plan), h_c, z_c); a = -1 for a wall; n the
         plan normal from a to b (m, m, ...)."""
+        return self._geometry(X, R)[:7]
+
+    def _geometry(self, X, R):
+        """``geometry`` and, last, the plan shift (m) of b's image per contact (zeros without
+        periodic axes): the point lies between a and b shifted by it."""
         xy = X[:, :2]
         V = self.plan_polygons(X, R) if not np.all(self.is_disc) else None
         bot, top = X[:, 2] - 0.5 * self.t, X[:, 2] + 0.5 * self.t
@@ -388,26 +460,36 @@ class Contacts:
         if len(pairs):
             i, j = pairs[:, 0], pairs[:, 1]
             d = xy[j] - xy[i]
+            shift = None
+            if self.periods:
+                shift = minimum_image(d, self.periods)
+                d = d + shift
             near = (np.hypot(d[:, 0], d[:, 1]) < self.bound[i] + self.bound[j])
             h = np.minimum(top[i], top[j]) - np.maximum(bot[i], bot[j])
             near &= h > 0
             i, j = i[near], j[near]
+            shift = shift[near] if shift is not None else None
             di, dj = self.is_disc[i], self.is_disc[j]
             for mask, kind in (((~di) & (~dj), "pp"), (di & dj, "dd"), ((~di) & dj, "pd"),
                                (di & (~dj), "dp")):
                 if not np.any(mask):
                     continue
                 a, b = i[mask], j[mask]
+                cb, Vb = xy[b], (V[b] if V is not None else None)
+                sh = np.zeros((len(a), 2)) if shift is None else shift[mask]
+                if shift is not None:
+                    cb = cb + sh
+                    Vb = Vb + sh[:, None, :] if Vb is not None else None
                 if kind == "pp":
-                    hit, n, dep, pt = polygon_polygon(V[a], V[b])
+                    hit, n, dep, pt = polygon_polygon(V[a], Vb)
                 elif kind == "dd":
-                    hit, n, dep, pt = disc_disc(xy[a], self.radius[a], xy[b], self.radius[b])
+                    hit, n, dep, pt = disc_disc(xy[a], self.radius[a], cb, self.radius[b])
                 elif kind == "pd":
-                    hit, n, dep, pt = polygon_disc(V[a], xy[b], self.radius[b])
+                    hit, n, dep, pt = polygon_disc(V[a], cb, self.radius[b])
                 else:  # disc a, polygon b: the normal from b to a, reversed
-                    hit, n, dep, pt = polygon_disc(V[b], xy[a], self.radius[a])
+                    hit, n, dep, pt = polygon_disc(Vb, xy[a], self.radius[a])
                     n = -n
-                out.append((a[hit], b[hit], n[hit], dep[hit], pt[hit]))
+                out.append((a[hit], b[hit], n[hit], dep[hit], pt[hit], sh[hit]))
         for w, (name, axis, sign, pos) in enumerate(self.walls):
             reach = sign * (xy[:, axis] - pos) + self.bound > 0
             f = np.flatnonzero(reach)
@@ -422,23 +504,19 @@ class Contacts:
                 else:
                     hit, n, dep, pt = polygon_wall(V[sel], axis, sign, pos)
                 a = np.full(int(hit.sum()), -1 - w)
-                out.append((a, sel[hit], n[hit], dep[hit], pt[hit]))
+                out.append((a, sel[hit], n[hit], dep[hit], pt[hit], np.zeros((len(a), 2))))
         if not out:
             z = np.zeros(0)
             return (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 2)), z,
-                    np.zeros((0, 2)), z, z)
-        a = np.concatenate([o[0] for o in out])
-        b = np.concatenate([o[1] for o in out])
-        n = np.concatenate([o[2] for o in out])
-        dep = np.concatenate([o[3] for o in out])
-        pt = np.concatenate([o[4] for o in out])
+                    np.zeros((0, 2)), z, z, np.zeros((0, 2)))
+        a, b, n, dep, pt, sh = (np.concatenate([o[k] for o in out]) for k in range(6))
         order = np.lexsort((b, a))      # a canonical order: the sums do not depend on history
-        a, b, n, dep, pt = a[order], b[order], n[order], dep[order], pt[order]
+        a, b, n, dep, pt, sh = a[order], b[order], n[order], dep[order], pt[order], sh[order]
         wall = a < 0
         aa = np.where(wall, b, a)
         hi_ = np.where(wall, top[b], np.minimum(top[aa], top[b]))
         lo_ = np.where(wall, bot[b], np.maximum(bot[aa], bot[b]))
-        return a, b, n, dep, pt, hi_ - lo_, 0.5 * (hi_ + lo_)
+        return a, b, n, dep, pt, hi_ - lo_, 0.5 * (hi_ + lo_), sh
 
     def _check_depth(self, a, b, dep, t):
         wall = a < 0
@@ -469,7 +547,7 @@ class Contacts:
         errors; ``dt`` (s) weights the dissipated power added to ``stats``."""
         F = np.zeros((self.nf, 3))
         T = np.zeros((self.nf, 3))
-        a, b, n2, dep, pt, h, zc = self.geometry(X, R)
+        a, b, n2, dep, pt, h, zc, sh = self._geometry(X, R)
         self.stats.count = int(len(a))
         if dt:
             keys = (a + len(self.walls)) * self.nf + b
@@ -483,6 +561,8 @@ class Contacts:
         n = np.column_stack([n2, np.zeros(len(a))])
         p = np.column_stack([pt, zc])
         rb = p - X[b]
+        if self.periods:   # b's arm about the centre of its image
+            rb[:, :2] -= sh
         vb = V[b] + cross(W[b], rb)
         ra = np.where(wall[:, None], 0.0, p - X[aa])
         va = np.where(wall[:, None], 0.0, V[aa] + cross(W[aa], ra))

@@ -53,6 +53,14 @@ window's fixed point (a cell newly covered, its lid taking the ice's velocity) i
 iteration, not a state of the run.
 Floes that overlap each other or a wall at t = 0 are refused (ConfigError).
 
+Periodic ice (``periodic = ["y"]``, over a wave domain periodic across y): the quadrature
+points' y is mapped into the grid's period (``contact.wrap``) before their cell is looked up
+(eta, the wave force, the binned IceFields), so a floe straddling the edge covers cells at
+both sides; the "leaving the grid" stop does not apply across y; contacts act through the
+minimum image (``contact``); the centres' y is wrapped into the period after each window
+(and at t = 0), so the series' com and the outlines show the wrapped centre (an outline
+then may reach past the grid's edge). Floes overlapping across the edge at t = 0 are refused.
+
 At t = 0 each floe floats at the solid-ice draft t rho_i / rho_w in still water, raised by
 ``offset_z``, with orientation yaw about z and its initial ``velocity``.
 
@@ -169,12 +177,15 @@ class RigidIce(IceBackend):
         self.depth = self.scene.grid.depth if self.scene.grid is not None else math.inf
         p = self.p
         walls = contact.wall_positions(self.scene.grid, p.walls) if p.walls else {}
+        self.periods = p.periods(grid if grid is not None else self.scene.grid) \
+            if p.periodic else []
+        self._check_period(specs)
         self.contacts = contact.Contacts(
             np.array([fl["plan"] for fl in floes]), [f.shape == "disc" for f in specs],
             [f.radius or 0.0 for f in specs], [f.half_extent() for f in specs],
             self.thickness, self.mass, walls=walls, modulus=p.contact_modulus,
             restitution=p.restitution, friction=p.friction, max_overlap=p.max_overlap,
-            names=self.names)
+            names=self.names, periods=self.periods)
         self._limit = self.p.stable_dt(self.scene)
         self.state = {
             "X": np.array([fl["com"] for fl in floes]),
@@ -185,6 +196,7 @@ class RigidIce(IceBackend):
             "T": np.zeros((self.nf, 3)),
             "t": 0.0,
         }
+        self._wrap_centres(self.state["X"])
         self._check_start()
         self._rows: list[tuple] = []
         self._saved = None
@@ -195,8 +207,40 @@ class RigidIce(IceBackend):
         self._record()
         return self._fields() if grid is not None else None
 
+    def _check_period(self, specs):
+        """Refuse a period shorter than 2 (r_1 + r_2), r_1, r_2 the two largest bounding radii
+        (m): a pair could then touch through two images at once (``contact`` needs one)."""
+        if not self.periods:
+            return
+        r = sorted((f.half_extent() for f in specs), reverse=True)
+        reach = 2.0 * (r[0] + (r[1] if len(r) > 1 else r[0]))
+        for axis, _, length in self.periods:
+            if length < reach:
+                raise ConfigError(
+                    f"period {length:g} m along {'xy'[axis]} is shorter than twice the two "
+                    f"largest floes' bounding radii", file=self.scene.file,
+                    key="ice.rigid.periodic", value=self.p.periodic,
+                    expected=f"a grid at least {reach:g} m long along {'xy'[axis]}")
+
+    def _wrap(self, pts):
+        """Plan points (n, >= 2) m with their coordinate on each periodic axis mapped into the
+        period (a copy; the points themselves without periodic axes)."""
+        if not self.periods:
+            return pts
+        out = pts.copy()
+        for axis, lo, length in self.periods:
+            out[:, axis] = contact.wrap(pts[:, axis], lo, length)
+        return out
+
+    def _wrap_centres(self, X):
+        """Wrap the centres X (nf, 3) m into the period in place (the state stays consistent:
+        positions enter only through the wrapped points and the minimum image)."""
+        for axis, lo, length in self.periods:
+            X[:, axis] = contact.wrap(X[:, axis], lo, length)
+
     def _check_start(self):
-        """Refuse floes that overlap each other or a wall at t = 0 (ConfigError naming them)."""
+        """Refuse floes that overlap each other (across a periodic edge too: the contacts'
+        minimum image) or a wall at t = 0 (ConfigError naming them)."""
         if not self.contacts.active:
             return
         s = self.state
@@ -285,6 +329,9 @@ class RigidIce(IceBackend):
         return np.where(cells[pos] == c, e0[pos] + s * de[pos], 0.0)
 
     def _cells(self, pts):
+        """Flat cell of each point (its coordinates on periodic axes wrapped into the period);
+        a point outside the grid stops the run naming the floe."""
+        pts = self._wrap(pts)
         cells = self.grid.cell_of(pts[:, 0], pts[:, 1])
         bad = np.flatnonzero(cells < 0)
         if bad.size:
@@ -366,8 +413,11 @@ class RigidIce(IceBackend):
         if self.grid is not None and wave1 is not None:
             _, pts = self._points(X, R)
             self._cells(pts)
-            fwave = share_forces(self.grid, pts[:, 0], pts[:, 1], self.pvol, wave1)
+            wp = self._wrap(pts)
+            fwave = share_forces(self.grid, wp[:, 0], wp[:, 1], self.pvol, wave1)
             arm = np.column_stack(self.grid.centres(self._cells(pts)))
+            if self.periods:  # the cell centre next to the point itself, not its wrapped one
+                arm += (pts - wp)[:, :2]
         else:
             fwave = np.zeros((self.rb.shape[0], 3))
             arm = None
@@ -395,6 +445,7 @@ class RigidIce(IceBackend):
             L += 0.5 * dt * T
         u, _, vt = np.linalg.svd(R)
         R = u @ vt
+        self._wrap_centres(X)
         jump = self._check(t0, t1, X, R, P, L, ke0)
         if jump is not None:  # a pass of an implicit window starts from a save at t0
             self.hold(jump, self._saved is not None and self._saved_state["t"] == t0)
@@ -458,6 +509,7 @@ class RigidIce(IceBackend):
         o = self.owner
         vp = v[o] + _cross(w[o], r)
         ap = a[o] + _cross(alpha[o], r) + _cross(w[o], _cross(w[o], r))
+        pts = self._wrap(pts)
         return bin_elements(self.grid, pts[:, 0], pts[:, 1], pts[:, 2], self.ph, self.pvol,
                             vp, ap)
 

@@ -14,6 +14,9 @@ from coupler.config import FloeParams, param
 from . import contact
 from .buoyancy import added_mass_ratio, heave_period, shortest_heave_period
 
+#: plan axes that ``periodic`` accepts
+PERIODIC_AXES = ("y",)
+
 #: bytes per quadrature point and per floe (measured peak RSS of one floe of 2e6 points and
 #: of 400 floes of 128 points, after an initialisation and a window)
 POINT_BYTES = 320
@@ -45,6 +48,13 @@ class RigidParams:
     friction: float = param(0.3, ge=0, doc="Coulomb friction coefficient mu of contacts (the "
                             "default is ice.lammps.contact_friction's).")
     walls: list[str] = contact.walls_param()
+    periodic: list[str] = param([], doc="Plan axes along which the ice is periodic with the "
+                                "grid's length (m) as period, as a wave domain periodic there "
+                                "(south = north = \"periodic\"): a floe leaving at the grid's "
+                                "high edge comes in at its low edge, and floes touch across it "
+                                "(minimum image); only \"y\". Needs a [grid] and no walls on "
+                                "that axis; the period must be at least twice the sum of the two "
+                                "largest floes' bounding radii.")
     contact_dt_fraction: float = param(0.05, gt=0, le=0.15, doc="Stable substep as a fraction "
                                        "of the shortest contact period 2 pi sqrt(m_c / (E t)) "
                                        "(m_c the least effective mass at a contact, rotation "
@@ -63,6 +73,36 @@ class RigidParams:
                 raise scene.error(f"ice.floes.{i}.shape", "shape not supported by the rigid "
                                   "ice backend", f.shape, "'box' or 'disc'")
         contact.check_walls(scene, f"{key}.walls", self.walls)
+        self._check_periodic(scene, key)
+
+    def _check_periodic(self, scene, key):
+        """``periodic``: known axes ("y"), a [grid] to take the period from, and no wall on a
+        periodic axis (a wall there would stand inside the periodic ice)."""
+        for i, axis in enumerate(self.periodic):
+            if axis not in PERIODIC_AXES:
+                raise scene.error(f"{key}.periodic.{i}", "unknown periodic axis", axis,
+                                  "one of " + ", ".join(PERIODIC_AXES))
+        if not self.periodic:
+            return
+        if scene.grid is None:
+            raise scene.error(f"{key}.periodic", "periodic ice needs a [grid] table (its "
+                              "length is the period)", self.periodic, "a scene with [grid]")
+        for w in self.walls:
+            if "xy"[contact.WALLS[w][0]] in self.periodic:
+                raise scene.error(f"{key}.walls", f"wall {w} on the periodic axis "
+                                  f"{'xy'[contact.WALLS[w][0]]} (ice.rigid.periodic)",
+                                  self.walls, "no ylo or yhi wall with periodic = [\"y\"]")
+
+    def periods(self, grid) -> list[tuple[int, float, float]]:
+        """The periodic axes as [(axis index, low edge (m), period (m))] of ``grid``
+        (``GridParams`` or ``Grid``)."""
+        out = []
+        for axis in self.periodic:
+            k = "xy".index(axis)
+            lo = grid.x0 if k == 0 else grid.y0
+            out.append((k, float(lo), float((grid.nx * grid.dx) if k == 0
+                                            else (grid.ny * grid.dy))))
+        return out
 
     def stable_dt(self, scene) -> float | None:
         """dt_fraction of the shortest heave natural period of the scene's floes, and, where
