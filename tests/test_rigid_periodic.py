@@ -13,10 +13,11 @@ from ice_solver import contact
 from ice_solver.rigid import _rotations
 
 from inprocess import Run, scene
+from test_contact import random_field, run_until
 
-L = 8.0  # m, the period: the grid's ny dy
+SPREAD = 12.0  # m, the random field's patch and period
 
-PAIR = """
+HEAD = """
 [scene]
 name = "periodic"
 duration = 1.0
@@ -34,7 +35,9 @@ depth = 10.0
 [ice]
 backend = "rigid"
 [ice.rigid]
-restitution = {e}
+"""
+
+PAIR = HEAD + """restitution = {e}
 {extra}
 [[ice.floes]]
 shape = "disc"
@@ -56,12 +59,6 @@ def pair(ya, yb, va=1.0, vb=-1.0, e=0.5, extra=PERIODIC, ny=8):
     kw = dict(ya=ya, yb=yb, va=va, vb=vb, e=e, extra=extra, ny=ny)
     lim = ice_dt_limit(scene(PAIR.format(dt=1e-9, **kw)))
     return scene(PAIR.format(dt=lim, **kw))
-
-
-def run_until(r, t_end):
-    while r.t < t_end - 1e-12:
-        r.step()
-    return r
 
 
 # ------------------------------------------------------------------------------ contacts
@@ -91,33 +88,13 @@ def test_collision_across_the_edge_is_the_collision_in_mid_domain(e):
     assert np.abs(s["X"] - t["X"] - [0.0, 4.0, 0.0] * np.array([[1], [-1]])).max() < 1e-12
 
 
-def random_periodic_field(n, seed=3, spread=8.0):
-    """n boxes and discs (bounding radii under 0.8 m) in an 8 m x 8 m patch periodic in y."""
-    rng = np.random.default_rng(seed)
-    is_disc = rng.random(n) < 0.5
-    half = rng.uniform(0.2, 0.5, (n, 2))
-    r = rng.uniform(0.25, 0.6, n)
-    poly = np.stack([np.column_stack([-half[:, 0], -half[:, 1]]),
-                     np.column_stack([half[:, 0], -half[:, 1]]),
-                     np.column_stack([half[:, 0], half[:, 1]]),
-                     np.column_stack([-half[:, 0], half[:, 1]])], axis=1)
-    bound = np.where(is_disc, r, np.hypot(half[:, 0], half[:, 1]))
-    X = np.column_stack([rng.uniform(0, spread, (n, 2)), rng.uniform(-0.2, 0.2, n)])
-    R = _rotations(np.column_stack([np.zeros((n, 2)), rng.uniform(0, 2 * np.pi, n)]))
-    V = rng.normal(0, 1, (n, 3))
-    W = rng.normal(0, 0.5, (n, 3))
-    args = (poly, is_disc, r, bound, np.full(n, 0.5), rng.uniform(200, 800, n))
-    kw = dict(modulus=1e6, restitution=0.5, friction=0.3, max_overlap=1e9,
-              periods=[(1, 0.0, spread)])
-    return args, kw, X, R, V, W
-
-
 def test_periodic_sweep_finds_every_contact_of_brute_force_and_ignores_wraps():
-    """On 120 boxes and discs periodic in y, the ghost sweep gives bit for bit the forces of
-    testing every pair through its minimum image, also after moves below the skin (list
-    reused) and above it (rebuilt); wrapping floes by +-L changes the forces only by
-    round-off and keeps the list."""
-    args, kw, X, R, V, W = random_periodic_field(120)
+    """On 300 boxes and discs in a 12 m patch periodic in y, the ghost sweep gives bit for bit
+    the forces of testing every pair through its minimum image, also after moves below the
+    skin (list reused) and above it (rebuilt); wrapping floes by +-12 m changes the forces
+    only by round-off and keeps the list."""
+    args, kw, X, R, V, W = random_field(300, spread=SPREAD)
+    kw.update(walls={}, periods=[(1, 0.0, SPREAD)])
     sweep = contact.Contacts(*args, **kw)
     brute = contact.Contacts(*args, broad="all", **kw)
     across = 0
@@ -125,15 +102,15 @@ def test_periodic_sweep_finds_every_contact_of_brute_force_and_ignores_wraps():
         Xs = X + shift * np.array([0.3, 1.0, 0.0])
         fa, ta = sweep.forces(Xs, R, V, W)
         fb, tb = brute.forces(Xs, R, V, W)
-        assert sweep.stats.count == brute.stats.count > 30
+        assert sweep.stats.count == brute.stats.count > 100
         assert np.array_equal(fa, fb) and np.array_equal(ta, tb)
         a, b, *_, sh = sweep._geometry(Xs, R)
         across = max(across, int(np.count_nonzero(sh[:, 1])))
     assert across > 3
     built = sweep._built
     Xw = Xs.copy()
-    Xw[::3, 1] += L
-    Xw[1::3, 1] -= L
+    Xw[::3, 1] += SPREAD
+    Xw[1::3, 1] -= SPREAD
     fw, tw = sweep.forces(Xw, R, V, W)
     assert sweep._built is built
     scale = np.abs(fa).max()
@@ -143,25 +120,7 @@ def test_periodic_sweep_finds_every_contact_of_brute_force_and_ignores_wraps():
 
 # ------------------------------------------------------------------------------ binning
 
-DRIFT = """
-[scene]
-name = "drift"
-duration = 1.0
-[time]
-ice_dt = 0.002
-window = 0.01
-[grid]
-nx = 8
-ny = 8
-dx = 1.0
-dy = 1.0
-x0 = -4.0
-y0 = -4.0
-depth = 10.0
-[ice]
-backend = "rigid"
-[ice.rigid]
-periodic = ["y"]
+DRIFT = HEAD.format(dt=0.002, ny=8) + """periodic = ["y"]
 [[ice.floes]]
 shape = "{shape}"
 {plan}
