@@ -64,7 +64,7 @@ then may reach past the grid's edge). Floes overlapping across the edge at t = 0
 At t = 0 each floe floats at the solid-ice draft t rho_i / rho_w in still water, raised by
 ``offset_z``, with orientation yaw about z and its initial ``velocity``.
 
-Kept in one module (about 600 lines): one object, the floes' state with its integrator, forces,
+Kept in one module (about 650 lines): one object, the floes' state with its integrator, forces,
 checks and series; the scene keys are in ``rigid_params``, the contact model in ``contact``.
 """
 from __future__ import annotations
