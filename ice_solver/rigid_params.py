@@ -76,8 +76,9 @@ class RigidParams:
         self._check_periodic(scene, key)
 
     def _check_periodic(self, scene, key):
-        """``periodic``: known axes ("y"), a [grid] to take the period from, and no wall on a
-        periodic axis (a wall there would stand inside the periodic ice)."""
+        """``periodic``: known axes ("y"), a [grid] to take the period from, no wall on a
+        periodic axis (a wall there would stand inside the periodic ice), and a wave domain
+        periodic there too where the wave backend says (``periodic_axes``)."""
         for i, axis in enumerate(self.periodic):
             if axis not in PERIODIC_AXES:
                 raise scene.error(f"{key}.periodic.{i}", "unknown periodic axis", axis,
@@ -92,6 +93,14 @@ class RigidParams:
                 raise scene.error(f"{key}.walls", f"wall {w} on the periodic axis "
                                   f"{'xy'[contact.WALLS[w][0]]} (ice.rigid.periodic)",
                                   self.walls, "no ylo or yhi wall with periodic = [\"y\"]")
+        wave_axes = getattr(scene.wave.params, "periodic_axes", None) if scene.has_wave else None
+        if wave_axes is not None:
+            across = [a for a in self.periodic if a not in wave_axes()]
+            if across:
+                raise scene.error(f"{key}.periodic", f"periodic ice across {across[0]} over a "
+                                  f"wave domain that is not periodic across {across[0]}",
+                                  self.periodic, f"a wave backend periodic across {across[0]}, "
+                                  "or no periodic ice")
 
     def periods(self, grid) -> list[tuple[int, float, float]]:
         """The periodic axes as [(axis index, low edge (m), period (m))] of ``grid``

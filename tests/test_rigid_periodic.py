@@ -180,3 +180,16 @@ def test_overlap_across_the_edge_at_start_is_refused():
     with pytest.raises(ConfigError, match=r"ice\.rigid\.periodic.*period 3 m along y is "
                        r"shorter"):
         Run(pair(-3.6, -1.5, va=0.0, vb=0.0, ny=3))
+
+
+def test_periodic_ice_needs_a_wave_domain_periodic_across_y():
+    """The pancake smoke's periodic pancakes over waves with walls at the strip's sides are
+    refused naming ice.rigid.periodic; over its y-periodic waves the scene loads."""
+    from coupler.config import load_scene
+    from conftest import CONFIGS
+    path = CONFIGS / "pancake_smoke.toml"
+    load_scene(path)
+    with pytest.raises(ConfigError, match=r"ice\.rigid\.periodic.*periodic ice across y over "
+                       r"a wave domain that is not periodic across y") as e:
+        load_scene(path, ["wave.nonhydrostatic.south=wall", "wave.nonhydrostatic.north=wall"])
+    assert e.value.exit_code == 2

@@ -236,6 +236,13 @@ class NonhydrostaticParams:
             raise scene.error(f"{key}.ranks", "objects over several wave ranks are not "
                               "available in the component", self.ranks, "1 with objects")
 
+    def periodic_axes(self) -> set[str]:
+        """Plan axes along which the wave domain is periodic: "x" (west = east =
+        "periodic"), "y" (south = north = "periodic"); an ice backend's periodic ice is checked
+        against them."""
+        return {a for a, lo, hi in (("x", self.west, self.east), ("y", self.south, self.north))
+                if lo == hi == "periodic"}
+
     def _validate_sides(self, scene, key):
         """Boundaries and wavemaker."""
         g = scene.grid
