@@ -239,6 +239,16 @@ def _face_separation(A, NA, B):
     return s[np.arange(len(s)), k], k
 
 
+def _extent(disc: bool, V, c, r, n):
+    """Interval (lo, hi) (m) of the plan shapes along the unit vectors n (P, 2): polygons V
+    (P, K, 2), or discs of centres c (P, 2) and radii r (P,) where ``disc``."""
+    if disc:
+        s = _dot(c, n)
+        return s - r, s + r
+    s = _dot(V, n[:, None, :])
+    return s.min(axis=1), s.max(axis=1)
+
+
 def polygon_polygon(A: np.ndarray, B: np.ndarray):
     """Contacts of convex counter-clockwise polygons A[p] and B[p] (P, K, 2), m.
 
@@ -445,9 +455,10 @@ class Contacts:
         return np.stack([x, y], axis=-1)
 
     def geometry(self, X, R):
-        """Every contact: (a, b, n, depth, point (plan), h_c, z_c); a = -1 for a wall; n the
-        plan normal from a to b (m, m, ...)."""
-        return self._geometry(X, R)[:7]
+        """Every contact: (a, b, n, depth, point, k); a = -1 - w for wall w; n (P, 3) the unit
+        normal from a to b (horizontal, or +-z for a vertical contact), depth (m), point (P, 3)
+        m, k the spring stiffness (N/m)."""
+        return self._geometry(X, R)[:6]
 
     def _geometry(self, X, R):
         """``geometry`` and, last, the plan shift (m) of b's image per contact (zeros without
@@ -489,7 +500,12 @@ class Contacts:
                 else:  # disc a, polygon b: the normal from b to a, reversed
                     hit, n, dep, pt = polygon_disc(Vb, xy[a], self.radius[a])
                     n = -n
-                out.append((a[hit], b[hit], n[hit], dep[hit], pt[hit], sh[hit]))
+                lo_a, hi_a = _extent(kind[0] == "d", V[a] if kind[0] == "p" else None,
+                                     xy[a], self.radius[a], n)
+                lo_b, hi_b = _extent(kind[1] == "d", Vb, cb, self.radius[b], n)
+                mid = 0.5 * (np.maximum(lo_a, lo_b) + np.minimum(hi_a, hi_b)) - _dot(pt, n)
+                ptv = pt + mid[:, None] * n
+                out.append((a[hit], b[hit], n[hit], dep[hit], pt[hit], sh[hit], ptv[hit]))
         for w, (name, axis, sign, pos) in enumerate(self.walls):
             reach = sign * (xy[:, axis] - pos) + self.bound > 0
             f = np.flatnonzero(reach)
@@ -504,21 +520,34 @@ class Contacts:
                 else:
                     hit, n, dep, pt = polygon_wall(V[sel], axis, sign, pos)
                 a = np.full(int(hit.sum()), -1 - w)
-                out.append((a, sel[hit], n[hit], dep[hit], pt[hit], np.zeros((len(a), 2))))
+                out.append((a, sel[hit], n[hit], dep[hit], pt[hit], np.zeros((len(a), 2)),
+                            pt[hit]))
         if not out:
             z = np.zeros(0)
-            return (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 2)), z,
-                    np.zeros((0, 2)), z, z, np.zeros((0, 2)))
-        a, b, n, dep, pt, sh = (np.concatenate([o[k] for o in out]) for k in range(6))
+            return (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), z,
+                    np.zeros((0, 3)), z, np.zeros((0, 2)))
+        a, b, n2, dep, pt, sh, ptv = (np.concatenate([o[k] for o in out]) for k in range(7))
         order = np.lexsort((b, a))      # a canonical order: the sums do not depend on history
-        a, b, n, dep, pt, sh = a[order], b[order], n[order], dep[order], pt[order], sh[order]
+        a, b, n2, dep, pt, sh, ptv = (v[order] for v in (a, b, n2, dep, pt, sh, ptv))
         wall = a < 0
         aa = np.where(wall, b, a)
         hi_ = np.where(wall, top[b], np.minimum(top[aa], top[b]))
         lo_ = np.where(wall, bot[b], np.maximum(bot[aa], bot[b]))
-        return a, b, n, dep, pt, hi_ - lo_, 0.5 * (hi_ + lo_), sh
+        h = hi_ - lo_
+        n = np.column_stack([n2, np.zeros(len(a))])
+        k = self.E * h
+        vert = (~wall) & (h < dep)      # the vertical is the axis of least penetration
+        if np.any(vert):
+            up = np.where(X[b, 2] >= X[aa, 2], 1.0, -1.0)
+            tmin = np.minimum(self.t[aa], self.t[b])
+            n[vert] = 0.0
+            n[vert, 2] = up[vert]
+            k[vert] = self.E * np.minimum(dep, tmin)[vert]
+            dep = np.where(vert, h, dep)
+            pt = np.where(vert[:, None], ptv, pt)
+        return a, b, n, dep, np.column_stack([pt, 0.5 * (hi_ + lo_)]), k, sh
 
-    def _check_depth(self, a, b, dep, t):
+    def _check_depth(self, a, b, n, dep, t):
         wall = a < 0
         tmin = np.where(wall, self.t[b], np.minimum(self.t[np.where(wall, b, a)], self.t[b]))
         over = dep > self.max_overlap * tmin
@@ -533,11 +562,11 @@ class Contacts:
         else:
             fa = int(a[k])
             what = (f"floes {fa} ({self.names[fa]}) and {fb} ({self.names[fb]}) overlap by "
-                    f"{dep[k]:.4g} m")
+                    f"{dep[k]:.4g} m" + (" vertically" if n[k, 2] else ""))
         raise SimulationError(
             f"rigid ice at t = {t:.6g} s: {what}, more than ice.rigid.max_overlap = "
             f"{self.max_overlap:g} of the thickness {tmin[k]:g} m: a floe driven through "
-            f"another or riding onto it (rafting), which the contact model does not represent")
+            f"another (sideways or from above), which the soft contact does not represent")
 
     # ------------------------------------------------------------------ forces
     def forces(self, X, R, V, W, t: float = 0.0, dt: float = 0.0):
@@ -547,7 +576,7 @@ class Contacts:
         errors; ``dt`` (s) weights the dissipated power added to ``stats``."""
         F = np.zeros((self.nf, 3))
         T = np.zeros((self.nf, 3))
-        a, b, n2, dep, pt, h, zc, sh = self._geometry(X, R)
+        a, b, n, dep, p, k, sh = self._geometry(X, R)
         self.stats.count = int(len(a))
         if dt:
             keys = (a + len(self.walls)) * self.nf + b
@@ -555,11 +584,9 @@ class Contacts:
             self.pairs = keys
         if len(a) == 0:
             return F, T
-        self._check_depth(a, b, dep, t)
+        self._check_depth(a, b, n, dep, t)
         wall = a < 0
         aa = np.where(wall, 0, a)
-        n = np.column_stack([n2, np.zeros(len(a))])
-        p = np.column_stack([pt, zc])
         rb = p - X[b]
         if self.periods:   # b's arm about the centre of its image
             rb[:, :2] -= sh
@@ -567,10 +594,9 @@ class Contacts:
         ra = np.where(wall[:, None], 0.0, p - X[aa])
         va = np.where(wall[:, None], 0.0, V[aa] + cross(W[aa], ra))
         vrel = vb - va
-        vn = vrel[:, 0] * n[:, 0] + vrel[:, 1] * n[:, 1]
+        vn = vrel[:, 0] * n[:, 0] + vrel[:, 1] * n[:, 1] + vrel[:, 2] * n[:, 2]
         mb = self.mass[b]
         m_eff = np.where(wall, mb, mb * self.mass[aa] / (mb + self.mass[aa]))
-        k = self.E * h
         root = np.sqrt(k * m_eff)
         fn = k * dep - 2.0 * self.zeta * root * vn
         vt = vrel - vn[:, None] * n
@@ -589,6 +615,7 @@ class Contacts:
         return F, T
 
     def elastic_energy(self, X, R) -> float:
-        """Energy (J) stored in the contact springs, sum of k delta^2 / 2."""
-        a, b, n2, dep, pt, h, zc = self.geometry(X, R)
-        return float(0.5 * np.sum(self.E * h * dep * dep))
+        """Energy (J) stored in the contact springs, sum of k d^2 / 2 over the contacts (d the
+        depth along the contact's normal, horizontal or vertical)."""
+        a, b, n, dep, p, k = self.geometry(X, R)
+        return float(0.5 * np.sum(k * dep * dep))

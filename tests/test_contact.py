@@ -426,18 +426,8 @@ def test_collision_too_hard_for_the_contact_stops_naming_both_floes():
     r = Run(two_floes("box", e=0.5, speed=20.0, gap=0.1, extra="contact_modulus = 1e5"))
     with pytest.raises(SimulationError, match=r"rigid ice at t = [0-9.]+ s: floes 0 "
                        r"\(ice\.floes\.0\) and 1 \(ice\.floes\.1\) overlap by [0-9.]+ m, "
-                       r"more than ice\.rigid\.max_overlap = 0\.5 .*rafting"):
+                       r"more than ice\.rigid\.max_overlap = 0\.5 .*driven through"):
         run_until(r, 0.5)
-
-
-def test_floe_falling_onto_another_stops_as_rafting():
-    """A box released 1.5 m above another, overlapping it by 1.5 m in plan, falls 0.5 m
-    (0.32 s): when their vertical extents meet the plan overlap is beyond the model (it has no
-    vertical contact), and the run stops naming both floes and the time."""
-    r = Run(two_floes("box", gap=-1.5, speed=0.0, z1=1.5))
-    with pytest.raises(SimulationError, match=r"rigid ice at t = 0\.3[0-9]* s: floes 0 "
-                       r"\(ice\.floes\.0\) and 1 \(ice\.floes\.1\) overlap by 1\.5 m.*rafting"):
-        run_until(r, 1.0)
 
 
 def test_overlap_at_start_is_refused():
