@@ -13,6 +13,15 @@ d^2-weighted mean, so that the force changes continuously as a point enters or l
 contact point is halfway through the overlap, at the middle of the vertical overlap. Walls are
 vertical planes at the grid's edges.
 
+Vertical contact (rafting). The separating-axis test is taken in 3-D over the two candidate
+axes of slabs: the plan normal (depth delta) and the vertical (depth h_c). Where h_c < delta
+(the floes overlap more in plan than vertically: one rides on the other) the vertical is the
+axis of least penetration and the contact is vertical: normal +-z from the lower floe's centre
+to the upper's (by z_c), depth h_c, at the middle of the plan overlap (the middle of both
+shapes' common extent along the plan normal, at the plan contact point across it) and of the
+vertical overlap (between the lower floe's top and the upper floe's bottom). Otherwise the
+contact is the horizontal one above. Walls stay horizontal.
+
 Force law (linear spring-dashpot with Coulomb friction, Cundall & Strack 1979, Geotechnique
 29: 47-65; used for wave-driven floe collisions by Shen & Ackley 1991, Ann. Glaciol. 15, and
 for pancake ice in waves by Hopkins & Shen 2001, Ann. Glaciol. 33):
@@ -33,8 +42,19 @@ is the history-free, viscously regularised Coulomb law (Haff & Werner 1986, Powd
 48: 239-245): sliding contacts carry mu F_n exactly. Equal and opposite forces act at one point,
 so linear and angular momentum are conserved.
 
+A vertical contact takes the same law along z with k = E min(delta, t_a, t_b) and depth h_c:
+the force's magnitude E h_c delta, and the stored energy, are continuous where the axis
+switches (h_c = delta); the cap at the thinner thickness keeps k below the E t that the stable
+substep assumes, and k does not change with the vertical depth, so a vertical contact alone
+is conservative. Friction then acts in the plan (v_t the relative velocity's horizontal part).
+
 Stable substep: the contact period 2 pi sqrt(m / k) with k = E t and m the smallest effective
-mass a contact of the floe can see, including the rotation it causes (``contact_period``).
+mass a contact of the floe can see, including the rotation it causes (``contact_period``). A
+horizontal contact has k = E h_c <= E t; a vertical one k <= E min(t_a, t_b), but its
+effective mass at a plan offset (x, y) tilts the floe (1/m + y^2 / I_x + x^2 / I_y), down
+to 4/7 of the horizontal bound at a thin box's corner (3/5 at a thin disc's rim): its period
+is then at least 3/4 of the bound, so a vertical collision takes about seven substeps or more
+at the default fraction, far inside leapfrog's stability (dt < period / pi).
 
 Broad phase: sweep and prune (sort the plan bounding boxes along one axis, keep the pairs
 whose intervals overlap on both axes) over boxes grown by a skin, reused until some floe has

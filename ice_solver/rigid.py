@@ -22,7 +22,8 @@ Forces (paper section 2c):
 - optional damping: force -c_lin M v - c_quad M |v| v and torque -c_lin I omega;
 - contact with other floes and with walls at the grid's edges (``ice_solver.contact``: linear
   spring-dashpot of stiffness E h_c with restitution e and Coulomb friction mu, after Cundall &
-  Strack 1979), recomputed every substep from positions and velocities.
+  Strack 1979; vertical where a floe rides on another, which lets floes raft and stack),
+  recomputed every substep from positions and velocities.
 
 Torques are sums of (point - X) x (point force).
 
@@ -44,8 +45,9 @@ also ``contact_dt_fraction`` (default 0.05) of the shortest contact period 2 pi 
 
 Stops (SimulationError naming the floe, the time and the cause): a non-finite state, a speed
 above ``MAX_SPEED``, a floe reaching the sea bed or leaving the grid, a contact deeper than
-``max_overlap`` of the thickness (floes driven through each other or rafting: the contact
-model has no vertical contact), a window whose kinetic energy grows by more than ``ke_jump``.
+``max_overlap`` of the thickness (floes driven through each other, sideways or from above,
+faster than the soft contact holds them), a window whose kinetic energy grows by more than
+``ke_jump``.
 In implicit coupling a pass may be replaced (``restore``) before the coordinator accepts it:
 the kinetic-energy check of such a pass stops the run only once the pass is kept (at the next
 ``save``, ``advance``, checkpoint or ``finish``), since a first pass that lands far from the

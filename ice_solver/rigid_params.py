@@ -62,7 +62,7 @@ class RigidParams:
                                        "a wall).")
     max_overlap: float = param(0.5, gt=0, doc="A contact deeper than this fraction of the "
                                "thinner floe's thickness stops the run (floes driven through "
-                               "each other, rafting).")
+                               "each other, sideways or from above).")
     ke_jump: float = param(1.0e3, gt=1, doc="A window whose kinetic energy grows by more than "
                            "this factor (above a floor: every floe at 1 cm/s + 0.1 g window) "
                            "stops the run (in implicit coupling, once its pass is kept).")

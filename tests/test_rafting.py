@@ -11,10 +11,9 @@ import pytest
 from coupler.config import ice_dt_limit
 from coupler.errors import SimulationError
 from ice_solver import contact
-from ice_solver.rigid import _rotations
 
 from inprocess import Run, scene
-from test_contact import random_field, run_until
+from test_contact import TWO, random_field, run_until
 
 RHO_I, E_SOFT, T = 920.0, 1e7, 0.2
 
@@ -157,20 +156,7 @@ def test_floe_pushed_down_through_another_stops_naming_both():
                  np.zeros((2, 3)), t=2.5)
 
 
-STACK = """
-[scene]
-name = "stack"
-duration = 1.0
-[time]
-ice_dt = {dt!r}
-window = 0.05
-[ice]
-backend = "rigid"
-[ice.rigid]
-restitution = 0.2
-contact_modulus = {E!r}
-damping_linear = 4.0
-[[ice.floes]]
+STACK = TWO.split("[[ice.floes]]")[0] + """[[ice.floes]]
 shape = "disc"
 center = [0.0, 0.0]
 radius = 2.0
@@ -186,7 +172,8 @@ def test_floe_resting_on_another_carries_its_weight():
     """A 0.5 m disc released 2 cm above a 2 m disc (1 m thick, still water) lands on it and
     comes to rest there, entirely above the water: the vertical contact carries its weight,
     pressed in by m g / (E t) (0.1 %), nothing stops the run."""
-    kw = dict(E=1e7, x=0.3)
+    kw = dict(window=0.05, grid="", e=0.2, x=0.3,
+              extra="contact_modulus = 1e7\ndamping_linear = 4.0")
     lim = ice_dt_limit(scene(STACK.format(dt=1e-9, **kw)))
     r = Run(scene(STACK.format(dt=lim, **kw)))
     run_until(r, 4.0)
