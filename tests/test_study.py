@@ -117,11 +117,12 @@ def test_pancake_analysis_gives_k_i_of_eqs_16_18_beside_rogers(tmp_path):
     scene, runs, _ = study.plan(str(CONFIGS / "pancake_smoke.toml"), outdir=tmp_path)
     st = scene.study
     regions = [st.front_region, st.back_region]
-    t = np.linspace(0.0, 25.0, 251)
+    end = scene.scene.duration
+    t = np.linspace(0.0, end, 301)
     wobble = 1.0 + 0.1 * np.sin(2 * np.pi * t / 6.6667)
     # twin: 4.0 -> 3.6 J/m^2 (numerical loss); run: 4.4 in front, 2.0 behind
-    _fake_run(tmp_path / "twin.h5", regions, t, np.c_[4.0 * wobble, 3.6 * wobble], 25.0)
-    _fake_run(tmp_path / "run.h5", regions, t, np.c_[4.4 * wobble, 2.0 * wobble], 25.0)
+    _fake_run(tmp_path / "twin.h5", regions, t, np.c_[4.0 * wobble, 3.6 * wobble], end)
+    _fake_run(tmp_path / "run.h5", regions, t, np.c_[4.4 * wobble, 2.0 * wobble], end)
     twin, run = runs
     results = {twin.name: dict(file="twin.h5", status="completed", error="", wall=1.0),
                run.name: dict(file="run.h5", status="completed", error="", wall=3.0)}
