@@ -71,6 +71,9 @@ the two real floes. The list holds pairs only (the image is found at each evalua
 stays valid when a floe is wrapped, and the moves that trigger a rebuild are measured by their
 minimum image too. The narrow phase and the force law work on a and the image of b; b's torque
 arm is taken about its image's centre, so the forces stay equal and opposite at one point.
+
+Kept in one module (about 650 lines): the geometry, the broad phase and the force law of one
+contact model, which the rigid backend and its tests use together.
 """
 from __future__ import annotations
 
@@ -526,22 +529,7 @@ class Contacts:
                 mid = 0.5 * (np.maximum(lo_a, lo_b) + np.minimum(hi_a, hi_b)) - _dot(pt, n)
                 ptv = pt + mid[:, None] * n
                 out.append((a[hit], b[hit], n[hit], dep[hit], pt[hit], sh[hit], ptv[hit]))
-        for w, (name, axis, sign, pos) in enumerate(self.walls):
-            reach = sign * (xy[:, axis] - pos) + self.bound > 0
-            f = np.flatnonzero(reach)
-            if f.size == 0:
-                continue
-            disc = self.is_disc[f]
-            for sel, is_d in ((f[~disc], False), (f[disc], True)):
-                if sel.size == 0:
-                    continue
-                if is_d:
-                    hit, n, dep, pt = disc_wall(xy[sel], self.radius[sel], axis, sign, pos)
-                else:
-                    hit, n, dep, pt = polygon_wall(V[sel], axis, sign, pos)
-                a = np.full(int(hit.sum()), -1 - w)
-                out.append((a, sel[hit], n[hit], dep[hit], pt[hit], np.zeros((len(a), 2)),
-                            pt[hit]))
+        self._wall_contacts(xy, V, out)
         if not out:
             z = np.zeros(0)
             return (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), z,
@@ -566,6 +554,27 @@ class Contacts:
             dep = np.where(vert, h, dep)
             pt = np.where(vert[:, None], ptv, pt)
         return a, b, n, dep, np.column_stack([pt, 0.5 * (hi_ + lo_)]), k, sh
+
+    def _wall_contacts(self, xy, V, out):
+        """Append the floe-wall contacts at plan centres ``xy`` (m) and plan polygons ``V`` to
+        ``out`` in ``_geometry``'s form: (wall code -1 - w, floe, plan normal, depth (m),
+        plan point (m), zero shift, the same point)."""
+        for w, (name, axis, sign, pos) in enumerate(self.walls):
+            reach = sign * (xy[:, axis] - pos) + self.bound > 0
+            f = np.flatnonzero(reach)
+            if f.size == 0:
+                continue
+            disc = self.is_disc[f]
+            for sel, is_d in ((f[~disc], False), (f[disc], True)):
+                if sel.size == 0:
+                    continue
+                if is_d:
+                    hit, n, dep, pt = disc_wall(xy[sel], self.radius[sel], axis, sign, pos)
+                else:
+                    hit, n, dep, pt = polygon_wall(V[sel], axis, sign, pos)
+                a = np.full(int(hit.sum()), -1 - w)
+                out.append((a, sel[hit], n[hit], dep[hit], pt[hit], np.zeros((len(a), 2)),
+                            pt[hit]))
 
     def _check_depth(self, a, b, n, dep, t):
         wall = a < 0
