@@ -176,14 +176,24 @@ def wrap(c: np.ndarray, lo: float, length: float) -> np.ndarray:
     return np.where(w - lo >= length, lo, w)
 
 
+def wrap_points(pts: np.ndarray, periods) -> np.ndarray:
+    """Points (n, >= 2) m with their coordinate on each periodic axis of ``periods``
+    [(axis, lo, L)] mapped into the period (``wrap``): a copy, or ``pts`` itself without
+    periodic axes."""
+    if not periods:
+        return pts
+    out = pts.copy()
+    for axis, lo, length in periods:
+        out[:, axis] = wrap(pts[:, axis], lo, length)
+    return out
+
+
 def periodic_sweep_pairs(xy: np.ndarray, g: np.ndarray, periods) -> np.ndarray:
     """Pairs (i < j, lexicographic) of floes at plan centres ``xy`` (n, 2) m whose boxes of
     half-size ``g`` (n,) m overlap in some periodic image (``periods`` [(axis, lo, L)]):
     ``sweep_pairs`` over the floes wrapped into the period and their ghosts."""
     n = len(xy)
-    pos = xy.copy()
-    for axis, lo, length in periods:
-        pos[:, axis] = wrap(pos[:, axis], lo, length)
+    pos = wrap_points(xy, periods)
     owner = np.arange(n)
     reach = float(g.max())
     for axis, lo, length in periods:

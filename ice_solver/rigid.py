@@ -226,19 +226,13 @@ class RigidIce(IceBackend):
 
     def _wrap(self, pts):
         """Plan points (n, >= 2) m with their coordinate on each periodic axis mapped into the
-        period (a copy; the points themselves without periodic axes)."""
-        if not self.periods:
-            return pts
-        out = pts.copy()
-        for axis, lo, length in self.periods:
-            out[:, axis] = contact.wrap(pts[:, axis], lo, length)
-        return out
+        period (``contact.wrap_points``)."""
+        return contact.wrap_points(pts, self.periods)
 
     def _wrap_centres(self, X):
         """Wrap the centres X (nf, 3) m into the period in place (the state stays consistent:
         positions enter only through the wrapped points and the minimum image)."""
-        for axis, lo, length in self.periods:
-            X[:, axis] = contact.wrap(X[:, axis], lo, length)
+        X[...] = self._wrap(X)
 
     def _check_start(self):
         """Refuse floes that overlap each other (across a periodic edge too: the contacts'
@@ -414,10 +408,10 @@ class RigidIce(IceBackend):
         m = self.mass[:, None]
         if self.grid is not None and wave1 is not None:
             _, pts = self._points(X, R)
-            self._cells(pts)
+            cells = self._cells(pts)  # stops the run on a point off the grid
             wp = self._wrap(pts)
             fwave = share_forces(self.grid, wp[:, 0], wp[:, 1], self.pvol, wave1)
-            arm = np.column_stack(self.grid.centres(self._cells(pts)))
+            arm = np.column_stack(self.grid.centres(cells))
             if self.periods:  # the cell centre next to the point itself, not its wrapped one
                 arm += (pts - wp)[:, :2]
         else:
