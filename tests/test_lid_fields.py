@@ -299,6 +299,86 @@ def test_coupled_pancakes_in_still_water_stay_at_rest():
     assert ice.nf > 8 and np.abs(v).max() < 1e-6
 
 
+DEEP_DISC = """
+[scene]
+name = "pancake_over_deep_water"
+duration = 1.5
+[time]
+ice_dt = 0.001
+[grid]
+nx = 20
+ny = 4
+dx = 1.0
+dy = 1.0
+depth = 30.0
+[coupling]
+scheme = "implicit"
+tolerance = 1e-7
+max_iterations = 40
+interface = "ice"
+[wave]
+backend = "nonhydrostatic"
+[wave.nonhydrostatic]
+layers = 4
+poisson_tol = 1e-5
+south = "periodic"
+north = "periodic"
+[ice]
+backend = "rigid"
+density = 920.0
+[[ice.floes]]
+shape = "disc"
+center = [10.0, 2.0]
+radius = 0.95
+thickness = 0.2
+[output]
+record = "none"
+"""
+
+
+def test_a_small_lid_at_rest_over_deep_water_stays_at_rest():
+    """A lid of 2 x 2 cells of 1 m held at rest over 30 m of water, its columns 1e-9 m off
+    the lid: the excess head stays at round-off over eight 0.058 s windows
+    (``lid.relax_steps``; with the depth closed onto the lid in 3 steps it grew about 18
+    times per window, to metres)."""
+    from coupler.inprocess import LocalPair
+    lp = LocalPair(scene_from_text(DEEP_DISC))
+    m = lp.backend("wave").model
+    g = m.grid
+    mask = np.zeros((g.ny, g.nx), np.int8)
+    mask[1:3, 9:11] = 1
+    zb = np.where(mask != 0, -0.18, 0.0)
+
+    def still(t):
+        return mask, zb, np.zeros_like(zb), np.zeros((g.ny, g.nx, 3))
+
+    m.set_lid(still)
+    Di = m.D[g.interior]
+    Di[mask != 0] += 1e-9
+    m.D[g.interior] = Di
+    peak = 0.0
+    for n in range(8):
+        m.advance_to((n + 1) * 0.0583)
+        peak = max(peak, float(np.abs(m.lid.excess[mask != 0]).max()))
+    assert peak < 1e-8, peak
+
+
+def test_a_pancake_over_deep_water_stays_at_rest():
+    """A 1.9 m rigid pancake floating at rest over 30 m of water in 1 m cells, implicit
+    coupling, one wave step or two per window: its heave stays below the coupling
+    tolerance's velocity (1e-7 of L / T, about 2e-8 m/s) for 1.5 s. Two window-to-window
+    feedbacks made it grow: the excess head's rate carried across a window start
+    (``Lid.attach``: 2 e_n - e_(n-1) of the alternating heave, about 3 times per window),
+    and the covered columns' depth relaxed onto the lid in 3 steps (``lid.relax_steps``);
+    with both it reached 0.2 m/s, with the first alone 3e-6 m/s."""
+    from coupler.inprocess import LocalPair
+    lp = LocalPair(scene_from_text(DEEP_DISC)).run()
+    ice = lp.backend("ice")
+    assert lp.t == pytest.approx(1.5, abs=1e-9)
+    v = ice.state["P"] / ice.mass[:, None]
+    assert np.abs(v).max() < 2e-8, v
+
+
 def test_ice_dt_refusal_names_the_contact_stiffness():
     """A rigid field's substep limit comes from the contact stiffness, and the refusal of a
     larger time.ice_dt says so (not the lammps bond stiffness)."""

@@ -40,8 +40,25 @@ from .grid import NG, SigmaGrid
 from .lid_edge import EdgeIsland
 
 #: relaxation time of the covered columns' depth onto the lid, in steps: the kinematic
-#: condition carries (z_b + h - D) / (RELAX dt), m/s
+#: condition carries (z_b + h - D) / (RELAX dt), m/s; in 3-D at least h / min(dx, dy) steps
+#: (``relax_steps``)
 RELAX = 3.0
+
+
+def relax_steps(h: np.ndarray, dx: float, dy: float | None) -> np.ndarray:
+    """Relaxation time (steps) of each column's depth onto the lid: ``RELAX``, and in 3-D
+    (``dy`` given) at least the column's bed depth h (m) over the cell size min(dx, dy) (m).
+
+    The solved lid pressure moves into the head (``Lid._split_head``), which the next
+    explicit stage applies hydrostatically over the whole depth, while the pressure under a
+    lid a few cells wide decays within about its width: the stage drains a covered
+    column's gap about h / dx times too fast, and the gap's relaxation then feeds that
+    overshoot back: with RELAX steps a lid of a few cells at rest over water many cells
+    deep grows without bound (tests/test_lid_fields.py). The 2-D flume's edge carries its
+    fluxes on staggered faces (``lid_edge``) and keeps RELAX."""
+    if dy is None:
+        return np.full(h.shape, RELAX)
+    return np.maximum(RELAX, h / min(dx, dy))
 #: von Karman's constant of the log-law drag (paper eq 7)
 KAPPA = 0.41
 
@@ -107,6 +124,8 @@ class Lid:
         self.head = np.zeros(shape)  # m, -z_b in covered columns
         self.zb = np.zeros(shape)  # m, floe-bottom elevation
         self.w = np.zeros(shape)  # m/s, dz_b/dt
+        # steps, the depth's relaxation onto the lid per column
+        self.relax = relax_steps(ctx.h[g.interior], g.dx, g.dy if g.has_y else None)
         self.uobs = np.zeros(shape + (3,))  # m/s, ice velocity
         self.excess = np.zeros(shape)  # m, the solved lid pressure's head over -z_b
         # m/s, d(excess)/dt between the last two solves; nan: no solve yet in the column
@@ -141,8 +160,15 @@ class Lid:
         (m/s). Every covered column starts on the lid (D = z_b + h); where the source replaces
         another that covered columns (the next window's ice), the columns that switch keep
         the water volume as in the steps (``_apply``); the first cover (no column covered
-        before: a start, a restore to the state before any ice) displaces the water."""
+        before: a start, a restore to the state before any ice) displaces the water.
+
+        A new source moves the lid at another velocity from t on, so the excess's rate of the
+        solves before t is no trend of the solves after it (the impulsive pressure of the
+        change): the rate starts again from the next two solves (``before_stage``). Carried
+        over, it extrapolates the window-to-window alternation of a coupled floe's heave as
+        2 e_n - e_{n-1}, three times that mode per window where a window is one step."""
         fresh = self.source is None or not self.total(np.count_nonzero(self.mask))
+        self.excess_rate[...] = np.nan
         self.source = source
         self.drag_ks = drag_roughness
         self._apply(t, state, initial=True, fresh=fresh)
@@ -395,7 +421,7 @@ class Lid:
         gap = self.zb + ctx.h[g.interior] - Dn[g.interior]  # drive the column onto the lid
         if self.island is not None and self._wall_src is not None:
             seff += self._wall_src
-        wl = wl + np.where(cov, gap / (RELAX * dt), 0.0)
+        wl = wl + np.where(cov, gap / (self.relax * dt), 0.0)
         kernels_projection.assemble_poisson(
             Dn, ctx.h, Un, Vn, Wn, seff, self.mask_halo, wl, g.sigf, g.sigc,
             g.dsig, g.dsd, NG, g.nx, g.ny, g.dx, g.dy, g.has_y, *ctx.codes, g.nz + 1,
