@@ -26,14 +26,27 @@ def hello(link: Link, role: str, token=None, v=PROTOCOL_VERSION):
 
 
 def raw_dealer(endpoint: str, identity: bytes, keys: tuple | None = None) -> zmq.Socket:
-    """An anonymous DEALER; ``keys`` (server public, public, secret) makes it a CURVE client."""
+    """An anonymous DEALER; ``keys`` (server public, public, secret) makes it a CURVE client.
+    Sends give up after 2 s (zmq.Again): a DEALER without a connected peer blocks in send."""
     s = zmq.Context.instance().socket(zmq.DEALER)
     s.setsockopt(zmq.LINGER, 0)
+    s.setsockopt(zmq.SNDTIMEO, 2000)
     s.setsockopt(zmq.IDENTITY, identity)
     if keys is not None:
         s.curve_serverkey, s.curve_publickey, s.curve_secretkey = (k.encode() for k in keys)
     s.connect(endpoint)
     return s
+
+
+def offer(sock: zmq.Socket, frames) -> bool:
+    """Send ``frames`` from a peer the hub may refuse; False where the send timed out. A
+    refused CURVE handshake leaves the DEALER no pipe to the hub, and its send then blocks
+    (seen under load), which is the refusal itself: the message never reaches the hub."""
+    try:
+        sock.send_multipart(frames)
+    except zmq.Again:
+        return False
+    return True
 
 
 def recv_role(hub: Hub, timeout=3.0):
@@ -166,12 +179,11 @@ def test_curve_refuses_peers_without_the_run_key(tmp_path, links):
     logged = []
     with Hub("tcp://127.0.0.1:0", keys=keys, log=logged.append) as hub:
         plain = raw_dealer(hub.endpoint, b"plain")  # no CURVE at all
-        plain.send_multipart(encode("hello", 0, {"component": "ice"}))
+        offer(plain, encode("hello", 0, {"component": "ice"}))
         pub, sec = zmq.curve_keypair()
         stranger = raw_dealer(hub.endpoint, b"stranger",
                               (keys.server[0], pub.decode(), sec.decode()))
-        stranger.send_multipart(encode("hello", 0, {"component": "ice",
-                                                    "token": keys.tokens["ice"]}))
+        offer(stranger, encode("hello", 0, {"component": "ice", "token": keys.tokens["ice"]}))
         with pytest.raises(TimeoutError):
             hub.recv(1.0)
         assert hub._auth.denied >= 1 and any("unknown CURVE key" in m for m in logged)
