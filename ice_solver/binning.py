@@ -39,7 +39,7 @@ def element_cells(grid: Grid, x, y) -> np.ndarray:
     return cells
 
 
-def footprint_weights(grid: Grid, x, y, area, tiny: float = 1e-9):
+def footprint_weights(grid: Grid, x, y, area, tiny: float = 1e-9, periodic=()):
     """Overlap of each element's footprint with the fluid cells.
 
     The footprint of element e is the axis-aligned square of side sqrt(area_e) (m; area_e =
@@ -49,7 +49,9 @@ def footprint_weights(grid: Grid, x, y, area, tiny: float = 1e-9):
     to 1. Fractions below ``tiny`` (round-off slivers of footprints that end on a cell face) are
     dropped and the rest renormalised. The fractions are continuous (piecewise linear) in the
     element's position, which makes the binned fields continuous as an element crosses a cell
-    face. Elements whose centre is outside the grid raise ``SimulationError``.
+    face. Elements whose centre is outside the grid raise ``SimulationError``. Along the axes
+    in ``periodic`` (0: x, 1: y; centres wrapped into the grid) a footprint that crosses the
+    grid's edge goes on in the cells at the other edge instead of being clipped.
     """
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
@@ -57,11 +59,16 @@ def footprint_weights(grid: Grid, x, y, area, tiny: float = 1e-9):
     element_cells(grid, x, y)  # names an element outside the grid
     half = 0.5 * np.sqrt(np.broadcast_to(np.asarray(area, dtype=np.float64), (n,)))
     axes = []
-    for c, x0, d, m in ((x, grid.x0, grid.dx, grid.nx), (y, grid.y0, grid.dy, grid.ny)):
-        lo = np.clip(c - half, x0, x0 + m * d)
-        hi = np.clip(c + half, x0, x0 + m * d)
-        i0 = np.clip(np.floor((lo - x0) / d).astype(np.int64), 0, m - 1)
-        i1 = np.clip(np.floor((hi - x0) / d).astype(np.int64), 0, m - 1)
+    for a, (c, x0, d, m) in enumerate(((x, grid.x0, grid.dx, grid.nx),
+                                       (y, grid.y0, grid.dy, grid.ny))):
+        wrap = a in periodic
+        lo, hi = c - half, c + half
+        if not wrap:
+            lo, hi = np.clip(lo, x0, x0 + m * d), np.clip(hi, x0, x0 + m * d)
+        i0 = np.floor((lo - x0) / d).astype(np.int64)
+        i1 = np.floor((hi - x0) / d).astype(np.int64)
+        if not wrap:
+            i0, i1 = np.clip(i0, 0, m - 1), np.clip(i1, 0, m - 1)
         k = int((i1 - i0).max()) + 1 if n else 1
         idx = i0[:, None] + np.arange(k)[None, :]
         left = x0 + idx * d
@@ -73,7 +80,7 @@ def footprint_weights(grid: Grid, x, y, area, tiny: float = 1e-9):
                         0.0)
         # a footprint of zero length (point element) lies in the cell of its centre
         frac[:, 0] = np.where(length > 0, frac[:, 0], 1.0)
-        axes.append((np.minimum(idx, m - 1), frac))
+        axes.append((idx % m if wrap else np.minimum(idx, m - 1), frac))
     (ix, fx), (iy, fy) = axes
     w = fx[:, :, None] * fy[:, None, :]
     cell = iy[:, None, :] * grid.nx + ix[:, :, None]
@@ -85,7 +92,7 @@ def footprint_weights(grid: Grid, x, y, area, tiny: float = 1e-9):
 
 
 def bin_elements(grid: Grid, x, y, z, h, volume, velocity, acceleration, *,
-                 footprint: bool = False) -> IceFields:
+                 footprint: bool = False, periodic=(), tiny: float = 1e-9) -> IceFields:
     """Per covered cell (sorted ascending): z_t = max(z + h/2), z_b = min(z - h/2) (m), the volume
     sum (m^3), and the volume-weighted mean velocity (m/s) and acceleration (m/s^2), (n, 3).
 
@@ -97,7 +104,8 @@ def bin_elements(grid: Grid, x, y, z, h, volume, velocity, acceleration, *,
     footprint (``footprint_weights``, plan area volume / h) overlaps, in proportion to the
     overlap; z_t, z_b are the max / min over the elements overlapping the cell. Volumes still
     sum to the ice volume and sum(volume velocity) to the ice momentum / rho_i; the volume and
-    the means vary continuously with the element positions.
+    the means vary continuously with the element positions. ``periodic``: the axes along
+    which footprints wrap, ``tiny`` the smallest share kept (``footprint_weights``).
     """
     x = np.asarray(x, dtype=np.float64)
     n = x.size
@@ -109,7 +117,7 @@ def bin_elements(grid: Grid, x, y, z, h, volume, velocity, acceleration, *,
     if n == 0:
         return IceFields()
     if footprint:
-        elem, cells, frac = footprint_weights(grid, x, y, vol / h)
+        elem, cells, frac = footprint_weights(grid, x, y, vol / h, tiny, periodic)
         wvol = vol[elem] * frac
     else:
         cells = element_cells(grid, x, y)
@@ -131,30 +139,41 @@ def bin_elements(grid: Grid, x, y, z, h, volume, velocity, acceleration, *,
                      velocity=mean_v, acceleration=mean_a)
 
 
+def footprint_shares(grid: Grid, x, y, volume, h, periodic=(), tiny: float = 1e-9):
+    """The (element, cell) pairs of ``footprint_weights`` with two weights each: ``frac``, the
+    share of the element's footprint in the cell (an element's sum to 1), and ``share``, the
+    share of the cell's binned ice volume that is the element's (a cell's sum to 1, the
+    transpose of ``bin_elements(..., footprint=True)``). Returns (elem, cell, frac, share)."""
+    n = np.asarray(x).size
+    vol = np.broadcast_to(np.asarray(volume, dtype=np.float64), (n,))
+    hh = np.broadcast_to(np.asarray(h, dtype=np.float64), (n,))
+    elem, cells, frac = footprint_weights(grid, x, y, vol / hh, tiny, periodic)
+    wvol = vol[elem] * frac
+    _, inv = np.unique(cells, return_inverse=True)
+    vsum = np.bincount(inv, weights=wvol)
+    share = np.where(vsum[inv] > 0, wvol / np.where(vsum[inv] > 0, vsum[inv], 1.0), 0.0)
+    return elem, cells, frac, share
+
+
 def share_forces(grid: Grid, x, y, volume, wave: WaveFields | None, *, h=None) -> np.ndarray:
     """Force (N) on each element, (N, 3): the force of the element's cell in ``wave`` times the
     element's share of the ice volume in that cell. Cells not in ``wave`` carry no force; an
     element outside the grid raises ``SimulationError``. ``wave=None``: zero force.
 
-    h (m, scalar or (N,)) given: the shares of ``bin_elements(..., footprint=True)`` (element
-    e's volume in cell c, vol_e w_ec, over the cell's volume), the transpose of that binning:
-    every cell's force is shared out completely among the elements overlapping it."""
+    h (m, scalar or (N,)) given: the shares of ``bin_elements(..., footprint=True)``
+    (``footprint_shares``): every cell's force is shared out completely among the elements
+    overlapping it."""
     x = np.asarray(x, dtype=np.float64)
     n = x.size
     if wave is None or n == 0:
         return np.zeros((n, 3))
     vol = np.broadcast_to(np.asarray(volume, dtype=np.float64), (n,))
     if h is not None:
-        hh = np.broadcast_to(np.asarray(h, dtype=np.float64), (n,))
-        elem, cells, frac = footprint_weights(grid, x, y, vol / hh)
-        wvol = vol[elem] * frac
-        ucells, inv = np.unique(cells, return_inverse=True)
-        vsum = np.bincount(inv, weights=wvol, minlength=ucells.size)
-        _, fcell = wave.lookup(ucells)
-        share = np.where(vsum[inv] > 0, wvol / np.where(vsum[inv] > 0, vsum[inv], 1.0), 0.0)
+        elem, cells, _, share = footprint_shares(grid, x, y, vol, h)
+        _, fcell = wave.lookup(cells)
         out = np.zeros((n, 3))
         for k in range(3):
-            out[:, k] = np.bincount(elem, weights=fcell[inv, k] * share, minlength=n)
+            out[:, k] = np.bincount(elem, weights=fcell[:, k] * share, minlength=n)
         return out
     cells = element_cells(grid, x, y)
     ucells, inv = np.unique(cells, return_inverse=True)

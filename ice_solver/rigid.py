@@ -14,11 +14,18 @@ Forces (paper section 2c):
 - hydrostatic buoyancy per quadrature point (``ice_solver.buoyancy``): the floe carries a lattice
   of points inside its solid (``nx x ny x layers`` cell centres of the box, or the lattice
   points inside the disc with their volumes scaled so that the total is the exact solid volume),
-  each a vertical slab of height thickness / layers; eta of the point's cell is interpolated
-  linearly in time between ``wave0`` and ``wave1`` and the buoyancy is recomputed every substep
-  (holding it over the window pumps energy into a heaving floe);
-- the wave side's force per cell (wave1, held over the window), shared out to the points of each
-  cell by volume (``ice_solver.binning.share_forces``);
+  each a vertical slab of height thickness / layers; eta at the point is that of the cells its
+  footprint covers at the window's start, interpolated linearly in time between ``wave0`` and
+  ``wave1``, and the buoyancy is recomputed every substep (holding it over the window pumps
+  energy into a heaving floe);
+- the wave side's force per cell (wave1, held over the window), shared out to the points whose
+  footprint covers the cell by volume (``ice_solver.binning.footprint_shares``).
+
+The points are binned to the cells by their footprints (``binning.bin_elements`` with
+``footprint``: the point's plan area as a square around it, shared among the cells it
+overlaps), so the fields the wave side reads vary continuously as a floe moves: binned by
+their centres, a pancake's dozen points each move 1/12 of its volume from one cell to the next
+as they cross a face, which the implicit iteration meets as a jump of its fixed-point map.
 - optional damping: force -c_lin M v - c_quad M |v| v and torque -c_lin I omega;
 - contact with other floes and with walls at the grid's edges (``ice_solver.contact``: linear
   spring-dashpot of stiffness E h_c with restitution e and Coulomb friction mu, after Cundall &
@@ -83,9 +90,14 @@ from coupler.fields import Grid, IceFields
 
 from . import contact, shapes
 from .contact import cross as _cross
-from .binning import bin_elements, share_forces
+from .binning import bin_elements, footprint_shares
 from .buoyancy import buoyancy_force, heave_period
 from .rigid_params import RigidParams, _mass_inertia, plan_points
+
+#: footprint shares below this fraction of a point's footprint are left out (the rest
+#: renormalised): a floe whose edge lies on a cell face would otherwise touch a ring of cells
+#: with slivers as it drifts by round-off, and the implicit coupling would carry them
+SLIVER = 1e-3
 
 #: floe speed (m/s) above which a run is declared blown up
 MAX_SPEED = 100.0
@@ -181,6 +193,7 @@ class RigidIce(IceBackend):
         walls = contact.wall_positions(self.scene.grid, p.walls) if p.walls else {}
         self.periods = p.periods(grid if grid is not None else self.scene.grid) \
             if p.periodic else []
+        self._axes = tuple(axis for axis, _, _ in self.periods)  # footprints wrap along these
         self._check_period(specs)
         self.contacts = contact.Contacts(
             np.array([fl["plan"] for fl in floes]), [f.shape == "disc" for f in specs],
@@ -297,8 +310,10 @@ class RigidIce(IceBackend):
         r = np.einsum("nij,nj->ni", R[self.owner], self.rb)
         return r, X[self.owner] + r
 
-    def _eta_table(self, wave0, wave1):
-        """(cells, eta0, eta1 - eta0) over the cells the wave side sent, for one window."""
+    def _eta_table(self, wave0, wave1, pairs):
+        """(eta0, eta1 - eta0) at each point for one window: the footprint-weighted eta of the
+        cells it covers (``pairs`` of ``binning.footprint_shares`` at the window's start);
+        cells the wave side did not send are at still water."""
         if self.grid is None or (wave0 is None and wave1 is None):
             return None
         ref = wave1 if wave1 is not None else wave0
@@ -312,17 +327,21 @@ class RigidIce(IceBackend):
             pos = np.minimum(np.searchsorted(wave0.cells, cells), wave0.cells.size - 1)
             hit = wave0.cells[pos] == cells
             e0 = np.where(hit, np.asarray(wave0.eta)[pos], e1)
-        return cells, e0, e1 - e0
+        elem, pc, frac, _ = pairs
+        pos = np.minimum(np.searchsorted(cells, pc), cells.size - 1)
+        hit = cells[pos] == pc
+        n = self.rb.shape[0]
+        return tuple(np.bincount(elem, weights=np.where(hit, e[pos], 0.0) * frac, minlength=n)
+                     for e in (e0, e1 - e0))
 
     def _eta(self, pts, table, s):
-        """eta (m) at each point: its cell's eta, linear in time between wave0 and wave1 (cells
-        the wave side did not send are at still water)."""
+        """eta (m) at each point, linear in time between wave0 and wave1 (``_eta_table``); a
+        point off the grid stops the run (``_cells``)."""
         if table is None:
             return 0.0
-        cells, e0, de = table
-        c = self._cells(pts)
-        pos = np.minimum(np.searchsorted(cells, c), cells.size - 1)
-        return np.where(cells[pos] == c, e0[pos] + s * de[pos], 0.0)
+        self._cells(pts)
+        e0, de = table
+        return e0 + s * de
 
     def _cells(self, pts):
         """Flat cell of each point (its coordinates on periodic axes wrapped into the period);
@@ -346,13 +365,15 @@ class RigidIce(IceBackend):
                 f"at x = {pts[e, 0]:.6g} m, y = {pts[e, 1]:.6g} m)")
         return cells
 
-    def _forces(self, X, R, P, L, table, s, fwave, arm=None, dt=0.0):
+    def _forces(self, X, R, P, L, table, s, fwave, moment=None, dt=0.0):
         """Total force (N) and torque (N m) on each floe at the window fraction s, (nf, 3),
         contacts included (``dt``: the substep, s, that weights their dissipated power).
 
-        ``arm`` (Np, 2): the plan position (m) of the cell whose wave force each point
-        carries (its cell centre at the window start). The yaw torque of the wave's horizontal
-        force uses it instead of the point: that force is the pressure on the cell's own faces
+        ``moment`` (Np,): sum over the cells a point's footprint covers of its share of the
+        cell's horizontal wave force times the cell centre's arm, x_c F_y - y_c F_x (N m, about
+        the origin, the centre taken next to the point on a periodic axis; at the window's
+        start). The yaw torque of the wave's horizontal force acts at the cells' centres
+        instead of the point: that force is the pressure on the cell's own faces
         (``objects.cell_forces``), which do not turn with the floe. At the points, the large
         opposing still-water side pressures (0.5 rho g d^2 per metre of each face, summing to
         zero) have a moment arm that turns with the floe, a yaw torque
@@ -365,12 +386,9 @@ class RigidIce(IceBackend):
         fp[:, 2] += buoyancy_force(pts[:, 2], self.ph, self.pvol, eta, self.rho_w, self.g)
         F = self._per_floe(fp)
         T = self._per_floe(_cross(r, fp))
-        if arm is not None:
-            o = self.owner
-            dx = arm[:, 0] - X[o, 0] - r[:, 0]
-            dy = arm[:, 1] - X[o, 1] - r[:, 1]
+        if moment is not None:
             tz = np.zeros_like(fwave)
-            tz[:, 2] = dx * fwave[:, 1] - dy * fwave[:, 0]
+            tz[:, 2] = moment - (pts[:, 0] * fwave[:, 1] - pts[:, 1] * fwave[:, 0])
             T += self._per_floe(tz)
         F[:, 2] -= self.mass * self.g
         cl, cq = self.p.damping_linear, self.p.damping_quadratic
@@ -387,6 +405,22 @@ class RigidIce(IceBackend):
             F += fc
             T += tc
         return F, T
+
+    def _wave_forces(self, pts, pairs, wave1):
+        """The wave force (N, (Np, 3)) on each point and its yaw moment about the origin at the
+        cells' centres (N m, (Np,), ``_forces``) from the cells of ``pairs``
+        (``binning.footprint_shares``, at the window's start)."""
+        elem, cells, _, share = pairs
+        fc = wave1.lookup(cells)[1] * share[:, None]
+        n = pts.shape[0]
+        fwave = np.stack([np.bincount(elem, weights=fc[:, k], minlength=n) for k in range(3)],
+                         axis=1)
+        xc, yc = self.grid.centres(cells)
+        for axis, _, length in self.periods:  # the centre next to the point, not its image
+            c = xc if axis == 0 else yc
+            c += length * np.round((pts[elem, axis] - c) / length)
+        moment = np.bincount(elem, weights=xc * fc[:, 1] - yc * fc[:, 0], minlength=n)
+        return fwave, moment
 
     def stable_dt(self) -> float:
         return float(self._limit)
@@ -406,20 +440,18 @@ class RigidIce(IceBackend):
         self.contacts.stats.dissipated = 0.0
         self.contacts.stats.onsets = 0
         m = self.mass[:, None]
-        if self.grid is not None and wave1 is not None:
+        fwave, moment, pairs = np.zeros((self.rb.shape[0], 3)), None, None
+        if self.grid is not None:
             _, pts = self._points(X, R)
-            cells = self._cells(pts)  # stops the run on a point off the grid
+            self._cells(pts)  # stops the run on a point off the grid
             wp = self._wrap(pts)
-            fwave = share_forces(self.grid, wp[:, 0], wp[:, 1], self.pvol, wave1)
-            arm = np.column_stack(self.grid.centres(cells))
-            if self.periods:  # the cell centre next to the point itself, not its wrapped one
-                arm += (pts - wp)[:, :2]
-        else:
-            fwave = np.zeros((self.rb.shape[0], 3))
-            arm = None
-        table = self._eta_table(wave0, wave1)
+            pairs = footprint_shares(self.grid, wp[:, 0], wp[:, 1], self.pvol, self.ph,
+                                     self._axes, SLIVER)
+            if wave1 is not None:
+                fwave, moment = self._wave_forces(pts, pairs, wave1)
+        table = self._eta_table(wave0, wave1, pairs)
         self._t_sub = t0
-        F, T = self._forces(X, R, P, L, table, 0.0, fwave, arm)
+        F, T = self._forces(X, R, P, L, table, 0.0, fwave, moment)
         for n in range(nsub):
             frac = (n + 1) / nsub
             self._t_sub = t0 + frac * window
@@ -436,7 +468,7 @@ class RigidIce(IceBackend):
             # velocity-dependent forces see the momenta predicted at the step's end from the
             # last forces (P + dt/2 F), not the half-step ones
             F, T = self._forces(X, R, P + 0.5 * dt * F, L + 0.5 * dt * T, table, frac, fwave,
-                                arm, dt)
+                                moment, dt)
             P += 0.5 * dt * F
             L += 0.5 * dt * T
         u, _, vt = np.linalg.svd(R)
@@ -507,7 +539,7 @@ class RigidIce(IceBackend):
         ap = a[o] + _cross(alpha[o], r) + _cross(w[o], _cross(w[o], r))
         pts = self._wrap(pts)
         return bin_elements(self.grid, pts[:, 0], pts[:, 1], pts[:, 2], self.ph, self.pvol,
-                            vp, ap)
+                            vp, ap, footprint=True, periodic=self._axes, tiny=SLIVER)
 
     def _record(self):
         s = self.state

@@ -119,3 +119,21 @@ def test_share_forces_by_footprint_is_the_transpose_of_the_binning():
     # element 0: all of cell 3 (6 N) + 0.02 / 0.12 of cell 4; element 1: 0.1 / 0.12 of cell 4
     np.testing.assert_allclose(f[:, 2], [6.0 + 12.0 * 0.02 / 0.12, 12.0 * 0.1 / 0.12])
     assert f[:, 2].sum() == pytest.approx(18.0)   # cell 5 holds no ice: nothing shared
+
+
+def test_periodic_footprint_goes_on_at_the_other_edge():
+    """GRID periodic along y (20..22 m, cells of 1 m): an element of side 0.4 m centred at
+    y = 20.05 m spans 19.85..20.25 m, 3/8 of it in the top row j = 1 and 5/8 in j = 0; moved
+    across the edge in 1 mm steps, every cell's share changes by at most step / side."""
+    e, c, w = footprint_weights(GRID, np.array([11.0]), np.array([20.05]), 0.16,
+                                periodic=(1,))
+    assert sorted(zip(c.tolist(), np.round(w, 12).tolist())) == [(0, 0.625), (3, 0.375)]
+    _, cc, wc = footprint_weights(GRID, np.array([11.0]), np.array([20.05]), 0.16)
+    assert cc.tolist() == [0] and wc.tolist() == [1.0]  # clipped without periodic
+    ys = np.concatenate([np.linspace(21.7, 21.999, 300), np.linspace(20.0, 20.3, 301)])
+    share = []
+    for y in ys:
+        _, c, w = footprint_weights(GRID, np.array([11.0]), np.array([y]), 0.16,
+                                    periodic=(1,))
+        share.append([w[c == k].sum() for k in (0, 3)])
+    assert np.abs(np.diff(share, axis=0)).max() <= 1e-3 / 0.4 * (1 + 1e-6)

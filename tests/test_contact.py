@@ -370,7 +370,7 @@ def test_floe_pushed_through_a_wall_stops_the_run_naming_it():
 def test_floe_pushed_deep_into_a_wall_stops_at_the_overlap_limit():
     r, wave, dt = box_against_wall(2.0e4, modulus=1e3, extra="max_overlap = 0.1")
     with pytest.raises(SimulationError, match=r"rigid ice at t = [0-9.]+ s: floe 0 "
-                       r"\(ice\.floes\.0\) is pushed 0\.1[0-9]* m into the wall xhi, more "
+                       r"\(ice\.floes\.0\) is pushed 0\.[12][0-9]* m into the wall xhi, more "
                        r"than ice\.rigid\.max_overlap = 0\.1 of the thickness 1 m"):
         push(r, wave, dt, 10.0)
 

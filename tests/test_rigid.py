@@ -416,13 +416,15 @@ def test_floe_over_several_cells_heaves_with_the_cell_mean_of_the_forcing():
     txt = txt.replace("center = [14.0, 14.0]\nlength = 2.0\nwidth = 2.0",
                       "center = [15.0, 15.0]\nlength = 10.0\nwidth = 10.0")
     r, s = run_series(scene(txt), 42.0)
-    assert r.ice_fields.cells.size == 25
+    assert np.count_nonzero(r.ice_fields.covered(dx * dx)) == 25  # its footprints: 25 cells
     f = s["floe0"]
     t, Z = f["t"], f["com_z"] - (0.5 - RHO_I / RHO_W)
     keep = t >= 12.0
     t, Z = t[keep], Z[keep]
     wave = r.wave
-    eta = wave.eta_at(15.0, 15.0, t)
+    # eta at the floe's mean position: it drifts with the waves, and the footprint
+    # binning follows it across the cells
+    eta = wave.eta_at(float(f["com"][keep, 0].mean()), 15.0, t)
     omega = 2 * math.pi / T
     omega_n = math.sqrt(RHO_W * G / RHO_I)
     basis = np.column_stack([np.cos(omega * t), np.sin(omega * t), np.cos(omega_n * t),
@@ -466,3 +468,50 @@ def test_sinking_floe_reaching_the_bed_is_named():
                       "y0 = -10.0\ndepth = 5.0\n[ice]")
     with pytest.raises(SimulationError, match=r"floe 0 reached the sea bed"):
         Run(scene(txt)).run(20.0)
+
+
+def test_a_drifting_pancake_moves_its_volume_between_cells_continuously():
+    """A 1.6 m pancake (12 quadrature points in plan, 0.4 m apart) moved 1 mm at a time
+    across cell faces of a 1 m grid, one row of its points on a face at the start (round-off
+    decides their cell): no cell's binned volume changes by more than 5 % of a point's volume
+    per step (about 1.7 mm / 0.4 m of each of the few points crossing a face), where
+    centre binning moves whole points (1/12 of the pancake per layer) at once."""
+    txt = """
+[scene]
+name = "pancake_cells"
+duration = 1.0
+[grid]
+nx = 6
+ny = 4
+dx = 1.0
+dy = 1.0
+depth = 10.0
+[wave]
+backend = "linear"
+[wave.linear]
+height = 0.0
+period = 5.0
+[ice]
+backend = "rigid"
+density = 920.0
+[[ice.floes]]
+shape = "disc"
+center = [3.3, 2.2]
+radius = 0.8
+thickness = 0.2
+"""
+    r = Run(scene(txt))
+    ice = r.ice
+    assert np.unique(ice.rb[:, :2], axis=0).shape[0] == 12  # plan points (times the layers)
+    X0 = ice.state["X"].copy()
+    vols = []
+    for k in range(400):
+        ice.state["X"][0, :2] = X0[0, :2] + k * 1e-3 * np.array([1.0, 0.7])
+        f = ice._fields()
+        v = np.zeros(24)
+        v[f.cells] = f.volume
+        vols.append(v)
+    step = np.abs(np.diff(vols, axis=0)).max()
+    point = ice.pvol[0]
+    assert step <= 0.05 * point, (step, point)
+    assert np.allclose(np.sum(vols, axis=1), ice.pvol.sum(), rtol=1e-12)
