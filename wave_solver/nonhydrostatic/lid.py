@@ -59,6 +59,8 @@ def relax_steps(h: np.ndarray, dx: float, dy: float | None) -> np.ndarray:
     if dy is None:
         return np.full(h.shape, RELAX)
     return np.maximum(RELAX, h / min(dx, dy))
+
+
 #: von Karman's constant of the log-law drag (paper eq 7)
 KAPPA = 0.41
 
