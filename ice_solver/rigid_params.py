@@ -17,9 +17,10 @@ from .buoyancy import added_mass_ratio, heave_period, shortest_heave_period
 #: plan axes that ``periodic`` accepts
 PERIODIC_AXES = ("y",)
 
-#: bytes per quadrature point and per floe (measured peak RSS of one floe of 2e6 points and
-#: of 400 floes of 128 points, after an initialisation and a window)
-POINT_BYTES = 320
+#: bytes per quadrature point and per floe (measured peak RSS of one floe of 3.2e5 to 2e6
+#: points, with its footprint pairs, and of 400 floes of 128 points, after an
+#: initialisation and a window)
+POINT_BYTES = 540
 FLOE_BYTES = 24 * 1024
 
 
@@ -148,8 +149,8 @@ class RigidParams:
     def memory(self, scene) -> dict[str, float]:
         """The memory estimate of the ice component (``memory_bytes``) and its parts: ``floes``,
         ``points`` (quadrature points, ``plan_points`` times the layers), ``bytes``:
-        POINT_BYTES per point (its body and world coordinates, volume, slab height, cell, and
-        the per-substep buoyancy, force and torque temporaries) and FLOE_BYTES per floe (its
+        POINT_BYTES per point (its body and world coordinates, volume, slab height, cell, its
+        footprint's cell pairs, and the per-substep buoyancy, force and torque temporaries) and FLOE_BYTES per floe (its
         state, inertia, contact pairs and Verlet list, series)."""
         from .floes import scene_floes  # noqa: PLC0415  (a field is generated)
 
