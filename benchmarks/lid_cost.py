@@ -16,9 +16,12 @@ lid set-up and per-cell forces included; one numba thread, so CPU time is the mo
 work, less hit by other processes on a shared machine than wall time), the wall time's split
 into explicit and pressure parts, the lid solver's BiCGStab iterations per solve and AMG
 set-ups, and the ratios to open water. The ice side is not stepped (its cost is the ice
-backend's, not the lid's).
+backend's, not the lid's). ``--solvers``: the three models for each pressure solver named
+(``wave.nonhydrostatic.poisson_solver``), all interleaved, each against its own open water
+and the first solver's.
 
     python benchmarks/lid_cost.py [--windows 120] [--window 0.05] [--nx 48] [--ny 16]
+        [--solvers auto banded amg_line]
 """
 from __future__ import annotations
 
@@ -61,6 +64,7 @@ wavemaker_ramp = 2.0
 sponge_west = 6.0
 sponge_east = 10.0
 poisson_tol = 1e-6
+poisson_solver = "{solver}"
 [ice]
 backend = "rigid"
 density = 920.0
@@ -98,14 +102,19 @@ def main(argv=None):
     ap.add_argument("--nx", type=int, default=48)
     ap.add_argument("--ny", type=int, default=16)
     ap.add_argument("--drift", type=float, default=0.3, help="drift speed (m/s)")
+    ap.add_argument("--solvers", nargs="+", default=["auto"], metavar="NAME",
+                    help="pressure solvers (wave.nonhydrostatic.poisson_solver)")
     a = ap.parse_args(argv)
-    text = SCENE.format(nx=a.nx, ny=a.ny, x_end=1.5 * a.nx * 0.75,
-                        y_end=1.5 * a.ny - 1.0)
-    sc = scene_from_text(text, "<lid_cost>")
+    scenes = {solver: scene_from_text(SCENE.format(nx=a.nx, ny=a.ny, x_end=1.5 * a.nx * 0.75,
+                                                   y_end=1.5 * a.ny - 1.0, solver=solver),
+                                      "<lid_cost>") for solver in a.solvers}
+    sc = scenes[a.solvers[0]]
     load = os.getloadavg()
     print(f"machine: {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} "
           f"{load[2]:.2f} (shared)")
-    models = {name: NonhydrostaticWaves(sc) for name in ("open", "lid, fixed", "lid, drifting")}
+    kinds = ("open", "lid, fixed", "lid, drifting")
+    models = {(solver, kind): NonhydrostaticWaves(scenes[solver])
+              for solver in a.solvers for kind in kinds}
     grid = None
     for m in models.values():
         grid = m.initialize()
@@ -126,23 +135,29 @@ def main(argv=None):
         cov = drift.cells[drift.covered(grid.dx * grid.dy)]
         switched += np.setxor1d(cov, prev).size
         prev = cov
-        for name, m in models.items():
-            ice = None if name == "open" else (f0 if name == "lid, fixed" else drift)
+        for (solver, kind), m in models.items():
+            ice = None if kind == "open" else (f0 if kind == "lid, fixed" else drift)
             w0, c0 = time.perf_counter(), time.process_time()
             m.advance(t0, t1, ice, None if ice is None else ice.cells)
-            wall[name] += time.perf_counter() - w0
-            cpu[name] += time.process_time() - c0
+            wall[solver, kind] += time.perf_counter() - w0
+            cpu[solver, kind] += time.process_time() - c0
     print(f"cells switching between open and covered (drifting field): {switched} over the run")
     print()
-    print("| model | wall (s) | vs open | CPU (s) | CPU vs open | explicit (s) | pressure (s) | "
-          "steps | lid solver its/solve | AMG set-ups | set-up (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    for name, m in models.items():
+    first = a.solvers[0]
+    print(f"| solver (method) | model | wall (s) | vs open | CPU (s) | CPU vs open | CPU vs "
+          f"{first} | explicit (s) | pressure (s) | steps | lid solver its/solve | AMG set-ups "
+          "| set-up (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for (solver, kind), m in models.items():
         mod = m.model
-        s = mod.lid.solver.stats() if mod.lid is not None else mod.solver.stats()
-        print(f"| {name} | {wall[name]:.2f} | {wall[name] / wall['open']:.2f} | "
-              f"{cpu[name]:.2f} | {cpu[name] / cpu['open']:.2f} | {mod.timers['explicit']:.2f} | {mod.timers['poisson']:.2f} | {mod.steps} | "
-              f"{s['iterations_per_solve']:.2f} | {s['amg_setups']} | {s['time_setup_s']:.2f} |")
+        ps = mod.lid.solver if mod.lid is not None else mod.solver
+        s = ps.stats()
+        print(f"| {solver} ({ps.method}) | {kind} | {wall[solver, kind]:.2f} | "
+              f"{wall[solver, kind] / wall[solver, 'open']:.2f} | {cpu[solver, kind]:.2f} | "
+              f"{cpu[solver, kind] / cpu[solver, 'open']:.2f} | "
+              f"{cpu[solver, kind] / cpu[first, kind]:.2f} | {mod.timers['explicit']:.2f} | "
+              f"{mod.timers['poisson']:.2f} | {mod.steps} | {s['iterations_per_solve']:.2f} | "
+              f"{s['amg_setups']} | {s['time_setup_s']:.2f} |")
     return 0
 
 

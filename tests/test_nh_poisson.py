@@ -9,7 +9,7 @@ from coupler.errors import SimulationError
 from wave_solver.nonhydrostatic import kernels, kernels_projection
 from wave_solver.nonhydrostatic.grid import NG, SigmaGrid, depth_with_ghosts, sigma_levels
 from wave_solver.nonhydrostatic.model import Model
-from wave_solver.nonhydrostatic.poisson import PressureSolver
+from wave_solver.nonhydrostatic.poisson import AUTO_BAND, PressureSolver
 
 W, P_ = kernels.WALL, kernels.PERIODIC
 
@@ -188,6 +188,34 @@ def test_bad_solver_name_and_singular_column_are_named():
         s.data[s.indptr[r]:s.indptr[r + 1]] = 0.0
     with pytest.raises(SimulationError, match=r"t = 1.5 s \(row 15, column 3"):
         s.solve(np.zeros(s.n), 1.5)
+
+
+@pytest.mark.parametrize("nx, ny, codes, w", [
+    (14, 3, (W, W, P_, P_), 3 * 5 + 1),   # a strip along x, periodic across: x slowest
+    (3, 14, (P_, P_, W, W), 3 * 5 + 1),   # the same strip along y: y slowest
+    (14, 4, (W, W, W, W), 4 * 5 + 1),     # walls all round: the shorter band (x slowest)
+])
+def test_banded_solve_of_narrow_strips_is_exact(nx, ny, codes, w):
+    """A 3-D strip whose long axis has no periodic sides: reordered with that axis slowest,
+    the matrix is banded with (short axis cells x levels + 1) diagonals on either side, and
+    the banded LU solves it to round-off, as SuperLU does; ``auto`` takes it where the band is
+    at most ``AUTO_BAND`` wide."""
+    st = state(nx=nx, ny=ny, codes=codes)
+    x_ref = solver(st, "direct").solve(np.zeros(nx * ny * 5), 0.0)
+    s = solver(st, "auto")
+    assert s.method == "banded" and s.bw == w
+    x = s.solve(np.zeros(s.n), 0.0)
+    assert rel_residual(s, x) < 1e-12
+    assert np.linalg.norm(x - x_ref) / np.linalg.norm(x_ref) < 1e-11
+
+
+def test_auto_keeps_amg_line_for_wide_or_doubly_periodic_grids():
+    assert AUTO_BAND < 12 * 5 + 1
+    assert solver(state(nx=14, ny=12), "auto").method == "amg_line"  # band 61
+    st = state(nx=14, ny=3, codes=(P_, P_, P_, P_))
+    assert solver(st, "auto").method == "amg_line"
+    with pytest.raises(ValueError, match="both are periodic"):
+        PressureSolver(st[0], st[1], method="banded")
 
 
 def test_singular_column_block_falls_back_to_point_smoothing():

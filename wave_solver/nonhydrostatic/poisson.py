@@ -30,11 +30,13 @@ it is built once; only ``data`` changes (through D). Solvers:
   (``kernels_poisson``).
 * ``pyamg``: the same as ``amg`` with pyamg's own BiCGStab and cycles (Python-level), for
   comparison.
-* ``banded``: for 2-D flumes (ny = 1, x not periodic) the matrix, ordered with the sigma
-  level fastest, is banded with nz + 1 diagonals on either side: LAPACK's banded LU (gbsv,
-  through scipy.linalg.solve_banded) solves it exactly in O(n nz^2).
+* ``banded``: for grids with a horizontal axis whose sides are not periodic, the matrix
+  ordered with the sigma level fastest, then the other horizontal axis, then that one
+  (``band_order``) is banded with n_other levels + 1 diagonals on either side (2-D flumes,
+  ny = 1: levels + 1): LAPACK's banded LU (gbsv) solves it exactly in O(n w^2), w the band.
 * ``direct``: SuperLU factorisation of every matrix (scipy), for comparison.
-* ``auto``: ``banded`` where it applies, else ``amg_line``.
+* ``auto``: ``banded`` where its band is at most ``AUTO_BAND`` wide (2-D flumes and narrow
+  strips), else ``amg_line``.
 """
 from __future__ import annotations
 
@@ -56,6 +58,10 @@ from .kernels_poisson import (SWEEP_ROWS, _dot, bicgstab, csr_diagonal, line_fac
 #: ``amg_line`` smooths the finest level by vertical lines where ``vertical_ratio`` is at least
 #: this (benchmarks/README_wave.md, "3-D pressure solve")
 LINE_THRESHOLD = 0.2
+#: ``auto`` takes the banded solve where the band is at most this wide: its exact solve then
+#: costs about as much as two of amg_line's iterations in open water, and less than the
+#: 10-15 that a lid with sub-cell floes takes (benchmarks/README_wave.md, "Narrow strips")
+AUTO_BAND = 32
 #: seed of the random start vectors of pyamg's set-up (``sa_hierarchy``)
 AMG_SEED = 20180101
 #: ``PressureSolver.ml`` of a hierarchy restored in packed form only (``set_state``)
@@ -87,6 +93,28 @@ def neighbour_map(n: int, lo: int, hi: int) -> np.ndarray:
     m[0] = n - 1 if lo == kernels.PERIODIC else 0
     m[-1] = 0 if hi == kernels.PERIODIC else n - 1
     return m
+
+
+def band_order(grid: SigmaGrid, codes, levels: int):
+    """The banded ordering of the pressure unknowns, or None where both horizontal axes are
+    periodic: (perm, w) with perm[k] the band position of unknown k (the pattern's order,
+    ``build_pattern``: level fastest, then x, then y) and w the half bandwidth. Of the axes
+    whose sides are not periodic, the one that gives the narrower band is taken slowest; a
+    periodic wrap of the other axis stays inside the band."""
+    nx, ny = grid.nx, grid.ny
+    best = None
+    if codes[0] != kernels.PERIODIC:  # x slowest: w = ny levels + 1
+        best = (ny * levels + 1 if grid.has_y else levels + 1, "x")
+    if grid.has_y and codes[2] != kernels.PERIODIC and (best is None or nx < ny):
+        best = (nx * levels + 1, "y")
+    if best is None:
+        return None
+    k = np.arange(nx * ny * levels)
+    if best[1] == "y":
+        return k, best[0]
+    m, col = k % levels, k // levels
+    i, j = col % nx, col // nx
+    return (i * ny + j) * levels + m, best[0]
 
 
 def build_pattern(grid: SigmaGrid, codes, levels: int | None = None):
@@ -149,14 +177,15 @@ class PressureSolver:
         self.grid = grid
         self.levels = grid.nz if levels is None else int(levels)
         self.n = grid.nx * grid.ny * self.levels
-        banded_ok = grid.ny == 1 and codes[0] != kernels.PERIODIC
+        band = band_order(grid, codes, self.levels)
         if method == "auto":
-            method = "banded" if banded_ok else "amg_line"
+            method = "banded" if band is not None and band[1] <= AUTO_BAND else "amg_line"
         if method not in ("amg", "amg_line", "pyamg", "banded", "direct"):
             raise ValueError(f"poisson_solver = {method!r}: not one of auto, amg, amg_line, "
                              "pyamg, banded, direct")
-        if method == "banded" and not banded_ok:
-            raise ValueError("the banded pressure solver needs ny = 1 and no periodic x sides")
+        if method == "banded" and band is None:
+            raise ValueError("the banded pressure solver needs a horizontal axis without "
+                             "periodic sides (both are periodic here)")
         self.method = method
         self.tol = tol
         self.maxiter = maxiter
@@ -165,9 +194,11 @@ class PressureSolver:
             build_pattern(grid, codes, self.levels)
         self.data = np.zeros(self.indices.size)
         if method == "banded":
-            self.bw = self.levels + 1
-            rows = np.repeat(np.arange(self.n), np.diff(self.indptr))
-            self._ab_idx = (self.bw + rows - self.indices, self.indices.astype(np.int64))
+            self.perm, self.bw = band
+            rows = self.perm[np.repeat(np.arange(self.n), np.diff(self.indptr))]
+            cols = self.perm[self.indices]
+            self._ab_idx = (self.bw + rows - cols, cols)
+            self._bp = np.zeros(self.n)
             self._ab = np.zeros((2 * self.bw + 1, self.n))
             # gbsv's band array (bw rows for the LU's fill-in above the band), Fortran order,
             # kept between solves: solve_banded would allocate it and a transposed copy
@@ -224,7 +255,8 @@ class PressureSolver:
         if self.method == "banded":
             t0 = time.perf_counter()
             self._ab[self._ab_idx] = self.data
-            x = self._solve_banded(b)
+            self._bp[self.perm] = b
+            x = self._solve_banded(self._bp)[self.perm]
             self.time_solve += time.perf_counter() - t0
             self.last_iterations = 1
             self.iterations += 1
