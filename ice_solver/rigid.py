@@ -91,7 +91,8 @@ from coupler.fields import Grid, IceFields
 from . import contact, shapes
 from .contact import cross as _cross
 from .binning import bin_elements, footprint_shares
-from .buoyancy import buoyancy_force, heave_period
+from .buoyancy import heave_period
+from .rigid_kernels import floe_loads
 from .rigid_params import RigidParams, _mass_inertia, plan_points
 
 #: footprint shares below this fraction of a point's footprint are left out (the rest
@@ -188,12 +189,17 @@ class RigidIce(IceBackend):
         self.rb = np.concatenate([fl["rb"] for fl in floes])
         self.pvol = np.concatenate([fl["pvol"] for fl in floes])
         self.ph = np.concatenate([fl["ph"] for fl in floes])
+        self._starts = np.concatenate([[0], np.cumsum([fl["rb"].shape[0] for fl in floes])])
+        self._zeros = np.zeros(self.rb.shape[0])
         self.depth = self.scene.grid.depth if self.scene.grid is not None else math.inf
         p = self.p
         walls = contact.wall_positions(self.scene.grid, p.walls) if p.walls else {}
         self.periods = p.periods(grid if grid is not None else self.scene.grid) \
             if p.periodic else []
         self._axes = tuple(axis for axis, _, _ in self.periods)  # footprints wrap along these
+        self._bounds = np.zeros(8) if grid is None else np.array(
+            [grid.x0, grid.dx, grid.nx, 0 in self._axes, grid.y0, grid.dy, grid.ny,
+             1 in self._axes], dtype=np.float64)
         self._check_period(specs)
         self.contacts = contact.Contacts(
             np.array([fl["plan"] for fl in floes]), [f.shape == "disc" for f in specs],
@@ -298,14 +304,6 @@ class RigidIce(IceBackend):
         lb = np.einsum("nji,nj->ni", R, L)
         return np.einsum("nij,nj->ni", R, lb / self.inertia)
 
-    def _per_floe(self, a):
-        """Sum of per-point rows (Np, 3) over each floe -> (nf, 3) (one weighted bincount per
-        component: unbuffered ``np.add.at`` is many times slower on many floes)."""
-        if self.nf == 1:
-            return a.sum(axis=0, keepdims=True)
-        return np.stack([np.bincount(self.owner, weights=a[:, k], minlength=self.nf)
-                         for k in range(3)], axis=1)
-
     def _points(self, X, R):
         r = np.einsum("nij,nj->ni", R[self.owner], self.rb)
         return r, X[self.owner] + r
@@ -333,15 +331,6 @@ class RigidIce(IceBackend):
         n = self.rb.shape[0]
         return tuple(np.bincount(elem, weights=np.where(hit, e[pos], 0.0) * frac, minlength=n)
                      for e in (e0, e1 - e0))
-
-    def _eta(self, pts, table, s):
-        """eta (m) at each point, linear in time between wave0 and wave1 (``_eta_table``); a
-        point off the grid stops the run (``_cells``)."""
-        if table is None:
-            return 0.0
-        self._cells(pts)
-        e0, de = table
-        return e0 + s * de
 
     def _cells(self, pts):
         """Flat cell of each point (its coordinates on periodic axes wrapped into the period);
@@ -380,16 +369,16 @@ class RigidIce(IceBackend):
         ~ psi sum |x_edge| |F_side| along the yaw psi (no yaw restoring balances it): the free
         floe of single_floe_waves would yaw up exponentially, e-folding in 1.5 s
         (benchmarks/README_single_floe.md "Drift")."""
-        r, pts = self._points(X, R)
-        eta = self._eta(pts, table, s)
-        fp = fwave.copy()
-        fp[:, 2] += buoyancy_force(pts[:, 2], self.ph, self.pvol, eta, self.rho_w, self.g)
-        F = self._per_floe(fp)
-        T = self._per_floe(_cross(r, fp))
-        if moment is not None:
-            tz = np.zeros_like(fwave)
-            tz[:, 2] = moment - (pts[:, 0] * fwave[:, 1] - pts[:, 1] * fwave[:, 0])
-            T += self._per_floe(tz)
+        # the points' wave force and buoyancy (eta linear in time between wave0 and wave1,
+        # ``_eta_table``), summed per floe (``rigid_kernels.floe_loads``); with eta, a point
+        # off the grid stops the run (``_cells`` names it)
+        F, T = np.empty((self.nf, 3)), np.empty((self.nf, 3))
+        e0, de = table if table is not None else (self._zeros, self._zeros)
+        bad = floe_loads(X, R, self._starts, self.rb, self.ph, self.pvol, e0, de, s, fwave,
+                         self._zeros if moment is None else moment, moment is not None,
+                         self.rho_w * self.g, self._bounds, table is not None, F, T)
+        if bad >= 0:
+            self._cells(self._points(X, R)[1])
         F[:, 2] -= self.mass * self.g
         cl, cq = self.p.damping_linear, self.p.damping_quadratic
         if cl or cq:

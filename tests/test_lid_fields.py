@@ -214,12 +214,19 @@ def test_pancake_occupancy_and_cover_against_the_exact_overlap():
 
 
 def test_per_floe_sums_are_the_direct_sums():
-    """The rigid backend's per-floe gathering of per-point forces against a loop over the
-    floes."""
+    """The rigid backend's per-floe gathering of per-point forces (``floe_loads``, the
+    points of a floe contiguous) against a loop over the floes, on a built field."""
+    from ice_solver.rigid_kernels import floe_loads
+
     _, _, ice, _ = rigid_field()
     a = np.random.default_rng(1).standard_normal((ice.owner.size, 3))
     direct = np.array([a[ice.owner == k].sum(axis=0) for k in range(ice.nf)])
-    assert np.allclose(ice._per_floe(a), direct, rtol=1e-13, atol=1e-12)
+    F, T = np.empty((ice.nf, 3)), np.empty((ice.nf, 3))
+    z = np.zeros(ice.owner.size)  # no buoyancy: the wave force alone
+    s = ice.state
+    floe_loads(s["X"], s["R"], ice._starts, ice.rb, ice.ph, z, z, z, 0.0, a, z, False, 1.0,
+               ice._bounds, False, F, T)
+    assert np.allclose(F, direct, rtol=1e-13, atol=1e-12)
 
 
 PANCAKES = """

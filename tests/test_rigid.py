@@ -515,3 +515,46 @@ thickness = 0.2
     point = ice.pvol[0]
     assert step <= 0.05 * point, (step, point)
     assert np.allclose(np.sum(vols, axis=1), ice.pvol.sum(), rtol=1e-12)
+
+
+def test_floe_loads_kernel_against_the_numpy_sums():
+    """``rigid_kernels.floe_loads`` (the substep's point loads summed per floe) against the
+    same sums in numpy: buoyancy of ``buoyancy.buoyancy_force``, torque r x F, the cells' yaw
+    moment; and the first point off the grid (none on a periodic axis)."""
+    from ice_solver.buoyancy import buoyancy_force
+    from ice_solver.rigid import _rotations
+    from ice_solver.rigid_kernels import floe_loads
+
+    rng = np.random.default_rng(7)
+    counts = np.array([5, 1, 9])
+    starts = np.concatenate([[0], np.cumsum(counts)])
+    owner = np.repeat(np.arange(3), counts)
+    n = int(counts.sum())
+    X = rng.uniform(2.0, 8.0, (3, 3))
+    X[:, 2] = rng.uniform(-0.3, 0.1, 3)
+    R = _rotations(rng.normal(0.0, 0.3, (3, 3)))
+    rb, fw = rng.normal(0.0, 0.5, (n, 3)), rng.normal(0.0, 50.0, (n, 3))
+    ph, pv = rng.uniform(0.2, 1.0, n), rng.uniform(0.01, 0.1, n)
+    e0, de, mom = rng.normal(0, 0.1, n), rng.normal(0, 0.1, n), rng.normal(0, 10.0, n)
+    r = np.einsum("nij,nj->ni", R[owner], rb)
+    p = X[owner] + r
+    fp = fw.copy()
+    fp[:, 2] += buoyancy_force(p[:, 2], ph, pv, e0 + 0.3 * de, 1025.0, 9.81)
+    tz = mom - (p[:, 0] * fw[:, 1] - p[:, 1] * fw[:, 0])
+    F_ref = np.array([fp[owner == f].sum(axis=0) for f in range(3)])
+    T_ref = np.array([np.cross(r, fp)[owner == f].sum(axis=0) for f in range(3)])
+    T_ref[:, 2] += [tz[owner == f].sum() for f in range(3)]
+    F, T = np.empty((3, 3)), np.empty((3, 3))
+    inside = np.array([0.0, 1.0, 10, 0, 0.0, 1.0, 10, 0])
+    assert floe_loads(X, R, starts, rb, ph, pv, e0, de, 0.3, fw, mom, True, 1025.0 * 9.81,
+                      inside, True, F, T) == -1
+    np.testing.assert_allclose(F, F_ref, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(T, T_ref, rtol=1e-12, atol=1e-9)
+    narrow = inside.copy()
+    narrow[2] = math.floor(np.median(p[:, 0]))  # x in [0, nx) m
+    first = int(np.flatnonzero(p[:, 0] >= narrow[2])[0])
+    assert floe_loads(X, R, starts, rb, ph, pv, e0, de, 0.3, fw, mom, True, 1025.0 * 9.81,
+                      narrow, True, F, T) == first
+    narrow[3] = 1  # periodic along x: every coordinate is on the grid
+    assert floe_loads(X, R, starts, rb, ph, pv, e0, de, 0.3, fw, mom, True, 1025.0 * 9.81,
+                      narrow, True, F, T) == -1
