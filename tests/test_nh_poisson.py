@@ -209,6 +209,35 @@ def test_banded_solve_of_narrow_strips_is_exact(nx, ny, codes, w):
     assert np.linalg.norm(x - x_ref) / np.linalg.norm(x_ref) < 1e-11
 
 
+def test_banded_refines_on_an_earlier_lu_and_refactors_when_it_must():
+    """The banded solve reuses the LU of an earlier matrix: a matrix moved by 1e-6 of its
+    entries (a stage's change) is solved to the tolerance without a new factorisation, one
+    moved by 20 % is factorised again and solved exactly; after a restore the same solve
+    repeats to the bit, and so does a fresh solver from the checkpoint state."""
+    st = state(nx=14, ny=3)
+    s = solver(st, "banded", tol=1e-8)
+    d0 = s.data.copy()
+    s.solve(np.zeros(s.n), 0.0)
+    assert s.setups == 1
+    rng = np.random.default_rng(5)
+    s.data[:] = d0 * (1.0 + 1e-6 * rng.standard_normal(d0.size))
+    saved, data1 = s.save_state(), s.data.copy()
+    x1 = s.solve(np.zeros(s.n), 0.0)
+    assert s.setups == 1 and 2 <= s.last_iterations <= 3
+    assert rel_residual(s, x1) < 1e-8
+    s.data[:] = d0 * (1.0 + 0.2 * rng.standard_normal(d0.size))
+    x2 = s.solve(np.zeros(s.n), 0.0)
+    assert s.setups == 2 and rel_residual(s, x2) < 1e-12
+    s.restore_state(saved)
+    s.data[:] = data1
+    np.testing.assert_array_equal(s.solve(np.zeros(s.n), 0.0), x1)
+    fresh = solver(st, "banded", tol=1e-8)
+    s.restore_state(saved)
+    fresh.set_state(s.get_state())
+    fresh.data[:] = data1
+    np.testing.assert_array_equal(fresh.solve(np.zeros(s.n), 0.0), x1)
+
+
 def test_auto_keeps_amg_line_for_wide_or_doubly_periodic_grids():
     assert AUTO_BAND < 12 * 5 + 1
     assert solver(state(nx=14, ny=12), "auto").method == "amg_line"  # band 61

@@ -90,15 +90,16 @@ class NonhydrostaticParams:
                                 "amg_line: the same with vertical-line Gauss-Seidel on the "
                                 "finest level where the columns are strongly coupled and an "
                                 "initial guess from the last solutions (least residual); "
-                                "pyamg: amg all in pyamg; banded: exact banded LU, the long "
-                                "axis slowest (needs an axis without periodic sides; 2-D "
-                                "flumes and narrow strips); direct: sparse LU (SuperLU); "
+                                "pyamg: amg all in pyamg; banded: banded LU, the long axis "
+                                "slowest, refined on for later matrices (needs an axis without "
+                                "periodic sides; 2-D flumes and narrow strips); direct: sparse "
+                                "LU (SuperLU); "
                                 "auto: banded where its band (cells across the strip x levels "
                                 "+ 1) is at most 32 wide, else amg_line.")
     poisson_tol: float = param(1e-8, gt=0, lt=1, doc="Relative residual of the pressure "
-                               "solve, norm(b - A P) / norm(b) (the banded and direct solves are "
-                               "exact); 1e-8 moves the surface of a 3-D standing wave by 1.5e-10 "
-                               "of its amplitude against an exact solve (benchmarks/"
+                               "solve, norm(b - A P) / norm(b) (the direct solve is exact); "
+                               "1e-8 moves the surface of a 3-D standing wave by 1.5e-10 of its "
+                               "amplitude against an exact solve (benchmarks/"
                                "README_wave.md).")
     poisson_maxiter: int = param(200, gt=0, doc="Krylov iterations per solve before the run "
                                  "stops with an error.")

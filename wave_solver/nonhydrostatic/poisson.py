@@ -33,7 +33,9 @@ it is built once; only ``data`` changes (through D). Solvers:
 * ``banded``: for grids with a horizontal axis whose sides are not periodic, the matrix
   ordered with the sigma level fastest, then the other horizontal axis, then that one
   (``band_order``) is banded with n_other levels + 1 diagonals on either side (2-D flumes,
-  ny = 1: levels + 1): LAPACK's banded LU (gbsv) solves it exactly in O(n w^2), w the band.
+  ny = 1: levels + 1): LAPACK's banded LU (gbtrf, O(n w^2), w the band) of one matrix serves
+  the later ones by iterative refinement to the tolerance (O(n w) per step), and is
+  factorised again where that takes more than ``BAND_REFINE`` steps.
 * ``direct``: SuperLU factorisation of every matrix (scipy), for comparison.
 * ``auto``: ``banded`` where its band is at most ``AUTO_BAND`` wide (2-D flumes and narrow
   strips), else ``amg_line``.
@@ -62,6 +64,9 @@ LINE_THRESHOLD = 0.2
 #: costs about as much as two of amg_line's iterations in open water, and less than the
 #: 10-15 that a lid with sub-cell floes takes (benchmarks/README_wave.md, "Narrow strips")
 AUTO_BAND = 32
+#: the banded solve refines on the LU of an earlier matrix for at most this many steps
+#: before it factorises the current one (``PressureSolver._solve_banded``)
+BAND_REFINE = 2
 #: seed of the random start vectors of pyamg's set-up (``sa_hierarchy``)
 AMG_SEED = 20180101
 #: ``PressureSolver.ml`` of a hierarchy restored in packed form only (``set_state``)
@@ -197,14 +202,15 @@ class PressureSolver:
             self.perm, self.bw = band
             rows = self.perm[np.repeat(np.arange(self.n), np.diff(self.indptr))]
             cols = self.perm[self.indices]
-            self._ab_idx = (self.bw + rows - cols, cols)
+            self._ab_idx = (2 * self.bw + rows - cols, cols)
             self._bp = np.zeros(self.n)
-            self._ab = np.zeros((2 * self.bw + 1, self.n))
-            # gbsv's band array (bw rows for the LU's fill-in above the band), Fortran order,
-            # kept between solves: solve_banded would allocate it and a transposed copy
-            # every solve
+            # gbtrf's band array (bw rows for the LU's fill-in above the band), Fortran order,
+            # kept between factorisations
             self._gb = np.zeros((3 * self.bw + 1, self.n), order="F")
-            self._gbsv = sla.get_lapack_funcs("gbsv", (self._gb,))
+            self._gbtrf, self._gbtrs = sla.get_lapack_funcs(("gbtrf", "gbtrs"), (self._gb,))
+        #: banded: (LU, pivots, the matrix values it factors) of the latest factorisation;
+        #: replaced, never changed in place (``save_state`` keeps a reference)
+        self._lu = None
         self.rhs = np.zeros(self.n)
         self.history = int(history)
         self.line = False
@@ -254,12 +260,10 @@ class PressureSolver:
             return np.zeros_like(b)
         if self.method == "banded":
             t0 = time.perf_counter()
-            self._ab[self._ab_idx] = self.data
-            self._bp[self.perm] = b
-            x = self._solve_banded(self._bp)[self.perm]
+            x, its = self._solve_banded(b, bnorm)
             self.time_solve += time.perf_counter() - t0
-            self.last_iterations = 1
-            self.iterations += 1
+            self.last_iterations = its
+            self.iterations += its
             return x
         if self.method == "direct":
             t0 = time.perf_counter()
@@ -311,18 +315,48 @@ class PressureSolver:
         count_iterations(self, its)
         return x
 
-    def _solve_banded(self, b: np.ndarray) -> np.ndarray:
-        """LAPACK's banded LU solve (gbsv) of the matrix in ``_ab`` (what
-        ``scipy.linalg.solve_banded`` computes, on the kept work array)."""
+    def _solve_banded(self, b: np.ndarray, bnorm: float) -> tuple[np.ndarray, int]:
+        """(x, LU solves): iterative refinement (Wilkinson 1963, Rounding Errors in Algebraic
+        Processes) on the LU of an earlier matrix, x <- x + LU^-1 (b - A x), to the
+        tolerance: the pressure matrix moves only with the free surface and the lid (by about
+        1e-6 of its entries per stage), so one or two refinement steps of O(n w) each replace
+        the O(n w^2) factorisation. Where ``BAND_REFINE`` steps do not reach the tolerance,
+        the current matrix is factorised and solved exactly."""
+        if self._lu is not None:
+            A = self.matrix()
+            x = self._lu_solve(b)
+            for k in range(1, BAND_REFINE + 2):
+                r = b - A @ x
+                if math.sqrt(_dot(r, r)) <= self.tol * bnorm:
+                    return x, k
+                if k <= BAND_REFINE:
+                    x += self._lu_solve(r)
+        self._factor(self.data.copy())
+        return self._lu_solve(b), 1
+
+    def _factor(self, data: np.ndarray) -> None:
+        """LAPACK's banded LU (gbtrf) of the matrix of CSR values ``data``, kept in ``_lu``."""
+        t0 = time.perf_counter()
         gb = self._gb
-        gb[:self.bw] = 0.0
-        gb[self.bw:] = self._ab
-        _, _, x, info = self._gbsv(self.bw, self.bw, gb, b, overwrite_ab=True)
+        gb[:] = 0.0
+        gb[self._ab_idx] = data
+        lu, piv, info = self._gbtrf(gb, self.bw, self.bw)
         if info > 0:
             raise np.linalg.LinAlgError("singular matrix")
         if info < 0:
-            raise ValueError(f"illegal value in argument {-info} of gbsv")
-        return x
+            raise ValueError(f"illegal value in argument {-info} of gbtrf")
+        self._lu = (lu, piv, data)
+        self.setups += 1
+        self.time_setup += time.perf_counter() - t0
+
+    def _lu_solve(self, b: np.ndarray) -> np.ndarray:
+        """LU^-1 b (gbtrs) on the kept factorisation, in the pattern's order."""
+        lu, piv, _ = self._lu
+        self._bp[self.perm] = b
+        x, info = self._gbtrs(lu, self.bw, self.bw, self._bp, piv)
+        if info < 0:
+            raise ValueError(f"illegal value in argument {-info} of gbtrs")
+        return x[self.perm]
 
     def _setup(self, A):
         """(Re)build the pyamg hierarchy from A and pack it for the numba cycles."""
@@ -417,13 +451,14 @@ class PressureSolver:
                         h["cp"], h["w"], max(1, SWEEP_ROWS // bl), h["xo"], h["xs"], h["bs"],
                         h["rs"], shortcut)
 
-    def save_state(self) -> list:
-        """The solution history of ``amg_line``'s initial guess: part of the model's state
-        for an exact repeat after restore (``restore_state``)."""
-        return [v.copy() for v in self._hist]
+    def save_state(self) -> dict:
+        """The solution history of ``amg_line``'s initial guess and the banded solve's LU:
+        part of the model's state for an exact repeat after restore (``restore_state``)."""
+        return {"hist": [v.copy() for v in self._hist], "lu": self._lu}
 
-    def restore_state(self, hist) -> None:
-        self._hist = [v.copy() for v in hist] if hist is not None else []
+    def restore_state(self, s) -> None:
+        self._hist = [v.copy() for v in s["hist"]] if s is not None else []
+        self._lu = s["lu"] if s is not None else None
 
     def get_state(self) -> dict:
         """Everything a later solve depends on, for a checkpoint: the guess history, the
@@ -431,14 +466,19 @@ class PressureSolver:
         same pattern continues bit for bit; pyamg's own cycles, method ``pyamg``, are not
         kept: that solver rebuilds its hierarchy after a restore)."""
         packed = self.ml is not None and self.method in ("amg", "amg_line")
-        return {"hist": self.save_state(), "h": dict(self._h) if packed else None,
+        return {"hist": [v.copy() for v in self._hist],
+                "band_data": None if self._lu is None else self._lu[2],
+                "h": dict(self._h) if packed else None,
                 "line": self.line, "vertical_ratio": self.vertical_ratio,
                 "since": self._since, "ref_iters": self._ref_iters,
                 "last_initial_residual": self.last_initial_residual,
                 "stats": [self.solves, self.iterations, self.setups, self.last_iterations]}
 
     def set_state(self, s: dict) -> None:
-        self.restore_state(s["hist"])
+        self._hist = [np.array(v) for v in s["hist"]]
+        self._lu = None
+        if s.get("band_data") is not None:  # the same LU, factorised again
+            self._factor(np.array(s["band_data"], dtype=np.float64))
         if s["h"] is not None:
             self._h = {k: np.array(v) for k, v in s["h"].items()}
             self.ml = _PACKED
