@@ -92,7 +92,7 @@ from . import contact, shapes
 from .contact import cross as _cross
 from .binning import bin_elements, footprint_shares
 from .buoyancy import heave_period
-from .rigid_kernels import floe_loads
+from .rigid_kernels import floe_loads, rotate
 from .rigid_params import RigidParams, _mass_inertia, plan_points
 
 #: footprint shares below this fraction of a point's footprint are left out (the rest
@@ -447,13 +447,9 @@ class RigidIce(IceBackend):
             P += 0.5 * dt * F
             L += 0.5 * dt * T
             X += dt * P / m
-            # rotation by omega at the half rotation: R_h = R + dt/2 [omega_0]x R (first order
-            # is enough for omega_h), then the exact rotation exp(dt [omega_h]x)
-            w0 = self._omega(R, L)
-            Rh = R + 0.5 * dt * _cross(np.broadcast_to(w0[:, None, :], R.shape).reshape(-1, 3),
-                                       R.transpose(0, 2, 1).reshape(-1, 3)
-                                       ).reshape(R.shape).transpose(0, 2, 1)
-            R = _rotations(dt * self._omega(Rh, L)) @ R
+            Rn = np.empty_like(R)
+            rotate(R, L, self.inertia, dt, Rn)  # exp(dt [omega_h]x) R (``rotate``)
+            R = Rn
             # velocity-dependent forces see the momenta predicted at the step's end from the
             # last forces (P + dt/2 F), not the half-step ones
             F, T = self._forces(X, R, P + 0.5 * dt * F, L + 0.5 * dt * T, table, frac, fwave,

@@ -558,3 +558,27 @@ def test_floe_loads_kernel_against_the_numpy_sums():
     narrow[3] = 1  # periodic along x: every coordinate is on the grid
     assert floe_loads(X, R, starts, rb, ph, pv, e0, de, 0.3, fw, mom, True, 1025.0 * 9.81,
                       narrow, True, F, T) == -1
+
+
+def test_rotate_kernel_against_the_numpy_rotation():
+    """``rigid_kernels.rotate`` against the same substep in numpy: omega = R I^-1 R^T L at R
+    and at R_h = R + dt/2 [omega]x R, then exp(dt [omega_h]x) R by ``_rotations``; the result
+    stays a rotation."""
+    from ice_solver.rigid import _rotations
+    from ice_solver.rigid_kernels import rotate
+
+    rng = np.random.default_rng(11)
+    R = _rotations(rng.normal(0.0, 0.5, (4, 3)))
+    L = rng.normal(0.0, 5.0, (4, 3))
+    inertia = rng.uniform(1.0, 9.0, (4, 3))
+    dt = 0.05
+
+    def omega(R):
+        return np.einsum("nij,nj->ni", R, np.einsum("nji,nj->ni", R, L) / inertia)
+    w0 = omega(R)
+    Rh = R + 0.5 * dt * np.cross(w0[:, :, None], R, axis=1)
+    ref = _rotations(dt * omega(Rh)) @ R
+    out = np.empty_like(R)
+    rotate(R, L, inertia, dt, out)
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-14)
+    assert np.abs(np.einsum("nki,nkj->nij", out, out) - np.eye(3)).max() < 1e-13
