@@ -60,9 +60,9 @@ from .kernels_poisson import (SWEEP_ROWS, _dot, bicgstab, csr_diagonal, line_fac
 #: ``amg_line`` smooths the finest level by vertical lines where ``vertical_ratio`` is at least
 #: this (benchmarks/README_wave.md, "3-D pressure solve")
 LINE_THRESHOLD = 0.2
-#: ``auto`` takes the banded solve where the band is at most this wide: its exact solve then
-#: costs about as much as two of amg_line's iterations in open water, and less than the
-#: 10-15 that a lid with sub-cell floes takes (benchmarks/README_wave.md, "Narrow strips")
+#: ``auto`` takes the banded solve where the half band is at most this wide: up to there it
+#: costs no more than amg_line in open water, and less under a lid of sub-cell floes, where
+#: amg_line needs many iterations (benchmarks/README_wave.md, "Narrow strips")
 AUTO_BAND = 32
 #: the banded solve refines on the LU of an earlier matrix for at most this many steps
 #: before it factorises the current one (``PressureSolver._solve_banded``)
@@ -318,10 +318,10 @@ class PressureSolver:
     def _solve_banded(self, b: np.ndarray, bnorm: float) -> tuple[np.ndarray, int]:
         """(x, LU solves): iterative refinement (Wilkinson 1963, Rounding Errors in Algebraic
         Processes) on the LU of an earlier matrix, x <- x + LU^-1 (b - A x), to the
-        tolerance: the pressure matrix moves only with the free surface and the lid (by about
-        1e-6 of its entries per stage), so one or two refinement steps of O(n w) each replace
-        the O(n w^2) factorisation. Where ``BAND_REFINE`` steps do not reach the tolerance,
-        the current matrix is factorised and solved exactly."""
+        tolerance: the pressure matrix moves only with the free surface and the lid, little
+        from one stage to the next, so one or two refinement steps of O(n w) each replace the
+        O(n w^2) factorisation. Where ``BAND_REFINE`` steps do not reach the tolerance, the
+        current matrix is factorised and solved exactly."""
         if self._lu is not None:
             A = self.matrix()
             x = self._lu_solve(b)
