@@ -6,7 +6,10 @@ scene without its ``[ice]`` tables, paper section 3c), and the analysis that tur
 into the paper's numbers. Every run writes its own HDF5 file into the study folder
 (``<outdir>/<name>.h5``); ``study.h5`` there holds the run list, the derived table and the
 references (``cases.study_analysis``). Runs go one after another, or ``parallel`` at a time,
-each as its own ``waveice run`` (its own coordinator and component processes).
+each as its own ``waveice run`` (its own coordinator and component processes). A SIGTERM or
+SIGHUP to the study is passed on to its running ``waveice run`` processes, which stop as a
+run stops on that signal (their files kept); runs not yet started are not started, and the
+study still writes ``study.h5`` with every run's status.
 
 Bad study input is a ``ConfigError`` (exit 2) naming ``study.<key>``: a sweep that is not a
 table of non-empty lists, lists of different lengths under ``combine = "zip"``, or a sweep
@@ -17,8 +20,10 @@ from __future__ import annotations
 
 import itertools
 import re
+import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -157,6 +162,27 @@ def _check(scene: Scene, scene_file, sets, combo):
         raise _err(scene, key, f"the scene refuses the sweep value {combo}: {e}") from None
 
 
+class _Children:
+    """The study's running ``waveice run`` processes, and the signal that stops the study."""
+
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.live: set[subprocess.Popen] = set()
+        self.stopped: int | None = None
+
+    def forward(self, signum, _frame=None):
+        with self.lock:
+            self.stopped = signum
+            live = list(self.live)
+        for p in live:
+            p.send_signal(signum)
+
+
+_CHILDREN = _Children()
+#: signals passed on to the running runs (``run_study``)
+FORWARDED = (signal.SIGTERM, signal.SIGHUP)
+
+
 def _execute(run: RunSpec, out: Path, quiet: bool, subprocess_run: bool) -> dict:
     path = out / f"{run.name}.h5"
     start = time.perf_counter()
@@ -164,9 +190,23 @@ def _execute(run: RunSpec, out: Path, quiet: bool, subprocess_run: bool) -> dict
     if subprocess_run:
         cmd = [sys.executable, "-m", "coupler.cli", "run", run.scene_file, "--out", str(path),
                "--quiet"] + [a for s in run.overrides for a in ("--set", s)]
-        p = subprocess.run(cmd, capture_output=True, text=True)
+        ch = _CHILDREN
+        with ch.lock:
+            p = None if ch.stopped is not None else subprocess.Popen(
+                cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            if p is not None:
+                ch.live.add(p)
+        if p is None:
+            return dict(name=run.name, file=path.name, status="not started",
+                        error=f"the study was stopped by {signal.Signals(ch.stopped).name}",
+                        wall=0.0)
+        try:
+            _, stderr = p.communicate()
+        finally:
+            with ch.lock:
+                ch.live.discard(p)
         if p.returncode != 0:
-            status, error = "failed", (p.stderr.strip().splitlines() or ["?"])[-1]
+            status, error = "failed", (stderr.strip().splitlines() or ["?"])[-1]
     else:
         try:
             api.run(run.scene_file, list(run.overrides), path, quiet=quiet)
@@ -198,10 +238,18 @@ def run_study(scene_file: str, overrides=(), outdir=None, parallel: int | None =
             results[r.name] = _execute(r, out, quiet, False)
             _log_run(log, results[r.name])
     else:
-        with ThreadPoolExecutor(max_workers=n) as pool:
-            for res in pool.map(lambda r: _execute(r, out, quiet, True), twins + rest):
-                results[res["name"]] = res
-                _log_run(log, res)
+        main = threading.current_thread() is threading.main_thread()
+        _CHILDREN.stopped = None
+        saved = [(sig, signal.signal(sig, _CHILDREN.forward)) for sig in FORWARDED] \
+            if main else []
+        try:
+            with ThreadPoolExecutor(max_workers=n) as pool:
+                for res in pool.map(lambda r: _execute(r, out, quiet, True), twins + rest):
+                    results[res["name"]] = res
+                    _log_run(log, res)
+        finally:
+            for sig, old in saved:
+                signal.signal(sig, old)
     wall = time.perf_counter() - start
     table = analyse(scene, runs, results, out)
     path = write_study(out / "study.h5", scene, runs, results, table, wall)
@@ -223,4 +271,6 @@ def main(args) -> int:
     with h5py.File(path, "r") as f:
         failed = [n for n, s in zip(f["runs/name"].asstr()[:], f["runs/status"].asstr()[:])
                   if s != "completed"]
+    if _CHILDREN.stopped is not None:  # as a shell reports a process a signal ended
+        return 128 + int(_CHILDREN.stopped)
     return 1 if failed else 0

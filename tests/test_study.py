@@ -2,13 +2,20 @@
 the smoke slab study (K_r, K_t of section 3c(1) beside the paper and linear theory)."""
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import h5py
 import numpy as np
 import pytest
 
 from cases import study
 from cases.study_analysis import breaking_stress, read_study
-from conftest import CONFIGS, run_cli
+from conftest import CONFIGS, ROOT, run_cli
 
 SMOKE = CONFIGS / "floe_slab_smoke.toml"
 
@@ -170,3 +177,59 @@ def test_a_slab_strip_without_a_whole_floe_is_refused_naming_the_key():
                                     strip=[1160.0, 1280.0]))) == 1
     with pytest.raises(ConfigError, match=r"ice\.field\.strip.*no floe of the slab"):
         generate(FieldParams(kind="slab", seed=23, keep_types=1, strip=[1171.5, 1262.5]))
+
+
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(d.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the runs")
+def test_sigterm_to_a_study_stops_its_runs_and_keeps_the_study_file(tmp_path):
+    """A SIGTERM to `waveice study --parallel 2` reaches its two running `waveice run`
+    processes: they stop within seconds (no run outlives the study), the study exits 143 and
+    still writes study.h5 with both runs' statuses."""
+    p = _scene(tmp_path, "twin = true\n")
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "coupler.cli", "study", str(p), "--outdir",
+                             str(out), "--parallel", "2", "--quiet", "--set",
+                             "scene.duration=5000"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        runs = []
+        while len(runs) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.5)
+            runs = _children(proc.pid)
+        assert len(runs) == 2, (runs, proc.poll())
+        time.sleep(2.0)  # the runs' coordinators are up and have their signal handlers
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 128 + signal.SIGTERM, err
+        t_end = time.monotonic() + 10
+        while any(_alive(r) for r in runs) and time.monotonic() < t_end:
+            time.sleep(0.2)
+        assert not any(_alive(r) for r in runs)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    with h5py.File(out / "study.h5", "r") as f:
+        status = list(f["runs/status"].asstr()[:])
+    assert len(status) == 2 and "completed" not in status, status
