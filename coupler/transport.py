@@ -65,6 +65,9 @@ HB_SUFFIX = ".hb"
 _HB_SUFFIX_B = HB_SUFFIX.encode()
 _SLICE_S = 0.05  # the watchdog wakes at least this often to notice close()
 _STALL_S = 1.0  # a longer gap between two wake-ups means this process was not running
+#: a blocking receive returns to Python at least this often (s), so that a signal (Ctrl-C)
+#: is acted on within it even where it did not interrupt the blocked C call
+_WAIT_SLICE_S = 0.5
 
 
 def _context() -> zmq.Context:
@@ -99,21 +102,26 @@ def _send_frames(sock: zmq.Socket, frames: list, ident: bytes | None = None) -> 
 
 class _Receiver:
     """Blocking multipart receive with a deadline through RCVTIMEO (set only when it changes):
-    one C call per frame, no poller and no exception on the common path."""
+    one C call per frame, no poller and no exception on the common path. A long wait is cut
+    into slices of ``_WAIT_SLICE_S``: Python runs its signal handlers between two of them."""
 
     def __init__(self, sock: zmq.Socket):
         self.sock = sock
         self.timeo = None
 
     def __call__(self, timeout: float):
-        ms = _ms(timeout)
-        if ms != self.timeo:
-            self.sock.setsockopt(zmq.RCVTIMEO, ms)
-            self.timeo = ms
-        try:
-            f = self.sock.recv(0, copy=False)
-        except zmq.Again:
-            return None
+        deadline = time.monotonic() + timeout
+        while True:
+            ms = _ms(min(max(deadline - time.monotonic(), 0.0), _WAIT_SLICE_S))
+            if ms != self.timeo:
+                self.sock.setsockopt(zmq.RCVTIMEO, ms)
+                self.timeo = ms
+            try:
+                f = self.sock.recv(0, copy=False)
+                break
+            except zmq.Again:
+                if time.monotonic() >= deadline:
+                    return None
         parts = [f]
         while f.more:
             f = self.sock.recv(0, copy=False)

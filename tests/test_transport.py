@@ -289,9 +289,13 @@ def test_link_rejects_malformed_message_from_coordinator(ipc_dir):
 
 
 _SIGINT = r"""
-import sys, time
+import signal, sys, threading, time
 from coupler.transport import Hub
 hub = Hub(sys.argv[1])
+if sys.argv[2] == "other-thread":
+    # the signal reaches a thread that sleeps, not the receive blocked in the main thread
+    threading.Thread(target=time.sleep, args=(60,), daemon=True).start()
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 try:
     print(hub.endpoint, flush=True)
     hub.recv(30.0)
@@ -300,9 +304,12 @@ except KeyboardInterrupt:
 """
 
 
-def test_ctrl_c_interrupts_a_waiting_hub(ipc_dir):
-    proc = subprocess.Popen([sys.executable, "-c", _SIGINT, "ipc://hub.sock"], cwd=ipc_dir,
-                            stdout=subprocess.PIPE, text=True)
+@pytest.mark.parametrize("taken_by", ["main-thread", "other-thread"])
+def test_ctrl_c_interrupts_a_waiting_hub(ipc_dir, taken_by):
+    """Ctrl-C ends a hub waiting 30 s for a message, also where the signal is delivered to
+    another thread than the blocked receive (the wait returns to Python every 0.5 s)."""
+    proc = subprocess.Popen([sys.executable, "-c", _SIGINT, "ipc://hub.sock", taken_by],
+                            cwd=ipc_dir, stdout=subprocess.PIPE, text=True)
     try:
         assert proc.stdout.readline().strip() == f"ipc://{os.path.realpath(ipc_dir)}/hub.sock"
         time.sleep(0.2)
