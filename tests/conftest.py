@@ -17,6 +17,20 @@ CONFIGS = ROOT / "configs"
 SHARED = ROOT.parent / "shared"
 
 
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie does not: read from /proc, without reaping)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # a zombie is not a live process; reap-less check through /proc
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
+
+
 def run_cli(*args, env=None, timeout=300, cwd=None):
     """Run ``python -m coupler.cli ARGS``; returns the CompletedProcess (text)."""
     e = dict(os.environ)

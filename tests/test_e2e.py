@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_cli
+from conftest import ROOT, alive, run_cli
 
 COUPLED = textwrap.dedent("""
     [scene]
@@ -53,19 +53,6 @@ def write(tmp_path, text=COUPLED, name="scene.toml"):
     p = tmp_path / name
     p.write_text(text)
     return p
-
-
-def alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    # a zombie is not a live process; reap-less check through /proc
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split()[2] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 def component_pids(h5path) -> list[int]:

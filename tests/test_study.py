@@ -2,7 +2,6 @@
 the smoke slab study (K_r, K_t of section 3c(1) beside the paper and linear theory)."""
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -15,7 +14,7 @@ import pytest
 
 from cases import study
 from cases.study_analysis import breaking_stress, read_study
-from conftest import CONFIGS, ROOT, run_cli
+from conftest import CONFIGS, ROOT, alive, run_cli
 
 SMOKE = CONFIGS / "floe_slab_smoke.toml"
 
@@ -193,14 +192,6 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
-
-
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the runs")
 def test_sigterm_to_a_study_stops_its_runs_and_keeps_the_study_file(tmp_path):
     """A SIGTERM to `waveice study --parallel 2` reaches its two running `waveice run`
@@ -224,9 +215,9 @@ def test_sigterm_to_a_study_stops_its_runs_and_keeps_the_study_file(tmp_path):
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 128 + signal.SIGTERM, err
         t_end = time.monotonic() + 10
-        while any(_alive(r) for r in runs) and time.monotonic() < t_end:
+        while any(alive(r) for r in runs) and time.monotonic() < t_end:
             time.sleep(0.2)
-        assert not any(_alive(r) for r in runs)
+        assert not any(alive(r) for r in runs)
     finally:
         if proc.poll() is None:
             proc.kill()
