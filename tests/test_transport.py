@@ -290,6 +290,12 @@ def test_link_rejects_malformed_message_from_coordinator(ipc_dir):
 
 _SIGINT = r"""
 import signal, sys, threading, time
+# Ctrl-C as an interactive Python has it, whatever this process inherited from the test run
+# (a disposition or a mask some earlier test in the same pytest process left behind)
+inherited = (signal.getsignal(signal.SIGINT), signal.pthread_sigmask(signal.SIG_BLOCK, []))
+signal.signal(signal.SIGINT, signal.default_int_handler)
+signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+print("inherited SIGINT handler and mask:", inherited, file=sys.stderr, flush=True)
 from coupler.transport import Hub
 hub = Hub(sys.argv[1])
 if sys.argv[2] == "other-thread":
